@@ -1,0 +1,101 @@
+"""The scene contract: an annotated image sequence seen by a fixed camera.
+
+Frames are **BGR** uint8 ``HxWx3`` arrays (OpenCV order). Frame indices are 0-based here;
+loaders translate from their file format's numbering.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True, slots=True)
+class Box:
+    """Axis-aligned box in pixels: left, top, width, height."""
+
+    left: float
+    top: float
+    width: float
+    height: float
+
+    @property
+    def right(self) -> float:
+        return self.left + self.width
+
+    @property
+    def bottom(self) -> float:
+        return self.top + self.height
+
+    @property
+    def centre(self) -> tuple[float, float]:
+        return (self.left + self.width / 2.0, self.top + self.height / 2.0)
+
+    @property
+    def area(self) -> float:
+        return max(self.width, 0.0) * max(self.height, 0.0)
+
+    def intersection_area(self, other: Box) -> float:
+        """Area of the overlap of two boxes (0 when they do not overlap)."""
+        w = min(self.right, other.right) - max(self.left, other.left)
+        h = min(self.bottom, other.bottom) - max(self.top, other.top)
+        return max(w, 0.0) * max(h, 0.0)
+
+    def shifted(self, dx: float, dy: float) -> Box:
+        return Box(self.left + dx, self.top + dy, self.width, self.height)
+
+
+@dataclass(frozen=True, slots=True)
+class Target:
+    """One annotated person in one frame."""
+
+    id: int
+    box: Box
+
+
+class Scene(ABC):
+    """An annotated sequence. Subclasses: MOT folder, PETS XML, video + gt, VisDrone, synthetic."""
+
+    name: str = "scene"
+
+    @property
+    @abstractmethod
+    def frame_count(self) -> int:
+        """Number of frames."""
+
+    @property
+    @abstractmethod
+    def fps(self) -> float:
+        """Frame rate of the recording."""
+
+    @property
+    @abstractmethod
+    def frame_size(self) -> tuple[int, int]:
+        """``(width, height)`` of every frame in pixels."""
+
+    @abstractmethod
+    def frame(self, index: int) -> np.ndarray:
+        """Frame ``index`` (0-based) as BGR uint8 ``HxWx3``."""
+
+    @abstractmethod
+    def targets(self, index: int) -> tuple[Target, ...]:
+        """The annotated targets of frame ``index`` (0-based)."""
+
+    def _check_index(self, index: int) -> None:
+        if not 0 <= index < self.frame_count:
+            raise IndexError(f"{self.name}: frame {index} outside 0..{self.frame_count - 1}")
+
+    def box_count(self) -> int:
+        """Total number of annotated boxes over all frames."""
+        return sum(len(self.targets(i)) for i in range(self.frame_count))
+
+    def close(self) -> None:  # noqa: B027 - optional hook
+        """Release files or captures held by the scene."""
+
+    def __enter__(self) -> Scene:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

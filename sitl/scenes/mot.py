@@ -1,0 +1,124 @@
+"""MOTChallenge sequence folder: ``img/`` (or ``img1/``) + ``gt.txt`` (or ``gt/gt.txt``)."""
+
+from __future__ import annotations
+
+import csv
+from collections import defaultdict
+from functools import lru_cache
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from sitl.scene import Box, Scene, Target
+from uav_tracker.errors import DataError
+
+IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".bmp")
+
+
+def list_images(folder: Path) -> list[Path]:
+    """Sorted image files of a folder; DataError when there are none."""
+    if not folder.is_dir():
+        raise DataError(f"{folder}: image folder not found")
+    files = sorted(p for p in folder.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
+    if not files:
+        raise DataError(f"{folder}: no images ({', '.join(IMAGE_SUFFIXES)})")
+    return files
+
+
+def read_image(path: Path) -> np.ndarray:
+    """Read an image as BGR uint8; DataError naming the file when it cannot be decoded."""
+    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if img is None:
+        raise DataError(f"{path}: cannot decode image")
+    return img
+
+
+def parse_mot_gt(path: Path, frame_count: int) -> dict[int, list[Target]]:
+    """Parse a MOT gt.txt (``frame,id,left,top,w,h,conf,...``; 1-based frames) into 0-based frames.
+
+    Rows with ``conf == 0`` (MOT's "ignore") are skipped.
+    """
+    if not path.is_file():
+        raise DataError(f"{path}: ground-truth file not found")
+    out: dict[int, list[Target]] = defaultdict(list)
+    with path.open(newline="") as f:
+        for lineno, row in enumerate(csv.reader(f), start=1):
+            if not row or not "".join(row).strip():
+                continue
+            if len(row) < 6:
+                raise DataError(f"{path}:{lineno}: expected at least 6 columns frame,id,left,top,w,h; got {len(row)}")
+            try:
+                frame = int(float(row[0]))
+                tid = int(float(row[1]))
+                left, top, w, h = (float(v) for v in row[2:6])
+                conf = float(row[6]) if len(row) > 6 and row[6].strip() else 1.0
+            except ValueError as e:
+                raise DataError(f"{path}:{lineno}: not a number in {row[:7]}") from e
+            if w <= 0 or h <= 0:
+                raise DataError(f"{path}:{lineno}: box with non-positive size {w}x{h}")
+            if not 1 <= frame <= frame_count:
+                raise DataError(f"{path}:{lineno}: frame {frame} outside the {frame_count} images (1-based)")
+            if conf == 0:
+                continue
+            out[frame - 1].append(Target(tid, Box(left, top, w, h)))
+    return out
+
+
+class MotScene(Scene):
+    """A MOTChallenge folder. Frame ``i`` is the ``i``-th image in sorted order (gt frame ``i + 1``)."""
+
+    def __init__(self, folder: Path, fps: float | None = None) -> None:
+        folder = Path(folder)
+        self.name = folder.name
+        img_dir = next((folder / d for d in ("img", "img1") if (folder / d).is_dir()), None)
+        if img_dir is None:
+            raise DataError(f"{folder}: not a MOT folder (no img/ or img1/)")
+        gt = next((p for p in (folder / "gt.txt", folder / "gt" / "gt.txt") if p.is_file()), None)
+        if gt is None:
+            raise DataError(f"{folder}: not a MOT folder (no gt.txt or gt/gt.txt)")
+        self._images = list_images(img_dir)
+        self._targets = parse_mot_gt(gt, len(self._images))
+        first = read_image(self._images[0])
+        self._size = (int(first.shape[1]), int(first.shape[0]))
+        self._fps = fps or _read_seqinfo_fps(folder) or 7.0
+        self._cached = lru_cache(maxsize=64)(self._load)
+
+    @property
+    def frame_count(self) -> int:
+        return len(self._images)
+
+    @property
+    def fps(self) -> float:
+        return self._fps
+
+    @property
+    def frame_size(self) -> tuple[int, int]:
+        return self._size
+
+    def _load(self, index: int) -> np.ndarray:
+        img = read_image(self._images[index])
+        if (img.shape[1], img.shape[0]) != self._size:
+            raise DataError(f"{self._images[index]}: size {img.shape[1]}x{img.shape[0]} differs from {self._size}")
+        return img
+
+    def frame(self, index: int) -> np.ndarray:
+        self._check_index(index)
+        return self._cached(index)
+
+    def targets(self, index: int) -> tuple[Target, ...]:
+        self._check_index(index)
+        return tuple(self._targets.get(index, ()))
+
+
+def _read_seqinfo_fps(folder: Path) -> float | None:
+    ini = folder / "seqinfo.ini"
+    if not ini.is_file():
+        return None
+    for line in ini.read_text().splitlines():
+        if line.strip().lower().startswith("framerate="):
+            try:
+                return float(line.split("=", 1)[1])
+            except ValueError:
+                return None
+    return None

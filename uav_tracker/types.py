@@ -1,0 +1,77 @@
+"""Frozen value objects that flow through the loop. Units are in every name."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(frozen=True, slots=True)
+class Frame:
+    """One camera frame.
+
+    ``image`` is **BGR** uint8 ``HxWx3`` (OpenCV's order) everywhere in this project;
+    the model's preprocessing converts to RGB once.
+    ``t_ns`` is a monotonic timestamp (``time.monotonic_ns``) taken when the frame arrived.
+    ``sim_time_ms`` is set by sources that know the capture time on the autopilot's clock
+    (the SITL): the controller then waits for the gimbal attitude of that instant.
+    """
+
+    image: np.ndarray
+    t_ns: int
+    index: int = 0
+    sim_time_ms: int | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class GimbalAttitude:
+    """Gimbal attitude in degrees. Pitch positive up, yaw positive right (MAVLink convention)."""
+
+    pitch_deg: float
+    yaw_deg: float
+    roll_deg: float = 0.0
+    time_boot_ms: int = 0
+
+
+@dataclass(frozen=True, slots=True)
+class AngleLimits:
+    """Angle limits in degrees (inclusive)."""
+
+    pitch_min_deg: float = -90.0
+    pitch_max_deg: float = 30.0
+    yaw_min_deg: float = -180.0
+    yaw_max_deg: float = 180.0
+
+    def clamp(self, pitch_deg: float, yaw_deg: float) -> tuple[float, float]:
+        """Return ``(pitch_deg, yaw_deg)`` clamped to the limits."""
+        return (
+            min(max(pitch_deg, self.pitch_min_deg), self.pitch_max_deg),
+            min(max(yaw_deg, self.yaw_min_deg), self.yaw_max_deg),
+        )
+
+
+@dataclass(frozen=True, slots=True)
+class Displacement:
+    """Normalised image displacement from the image centre, in [-1, 1].
+
+    ``x`` grows to the right, ``y`` grows downwards; 1 is half the image (the maximum motion).
+    """
+
+    x: float
+    y: float
+
+    def is_finite(self) -> bool:
+        """True when both components are finite numbers."""
+        return bool(np.isfinite(self.x) and np.isfinite(self.y))
+
+
+@dataclass(frozen=True, slots=True)
+class MotionCommand:
+    """A gimbal setpoint. ``pitch_deg``/``yaw_deg`` are absolute angles; rates are optional."""
+
+    pitch_deg: float
+    yaw_deg: float
+    pitch_rate_deg_s: float | None = None
+    yaw_rate_deg_s: float | None = None
+    extra: dict[str, float] = field(default_factory=dict)
