@@ -100,8 +100,8 @@ class VirtualCamera:
         """The window in scene pixels, with integer-pixel corners (what :meth:`render` crops)."""
         cx, cy = self.window_centre(pitch_deg, yaw_deg)
         ww, wh = self.window_size
-        left = int(round(cx - ww / 2.0))
-        top = int(round(cy - wh / 2.0))
+        left = round(cx - ww / 2.0)
+        top = round(cy - wh / 2.0)
         sw, sh = self.scene_size
         left = min(max(left, 0), sw - ww)
         top = min(max(top, 0), sh - wh)
@@ -115,8 +115,8 @@ class VirtualCamera:
                 f"frame is {frame.shape[1]}x{frame.shape[0]}, camera expects {self.scene_size[0]}x{self.scene_size[1]}"
             )
         win = self.window(pitch_deg, yaw_deg)
-        l, t, w, h = int(win.left), int(win.top), int(win.width), int(win.height)
-        crop = frame[t : t + h, l : l + w]
+        x0, y0, w, h = int(win.left), int(win.top), int(win.width), int(win.height)
+        crop = frame[y0 : y0 + h, x0 : x0 + w]
         if (w, h) != self.config.output_size:
             crop = cv2.resize(crop, self.config.output_size, interpolation=cv2.INTER_AREA)
         return np.ascontiguousarray(crop)

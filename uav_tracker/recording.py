@@ -68,7 +68,9 @@ class Recorder(Protocol):
     def record_truth(self, t_ns: int, truth: TruthRecord) -> None:
         """SITL ground truth and running metrics for a frame."""
 
-    def record_mavlink(self, t_ns: int, direction: Direction, msg_type: str, fields: Mapping[str, Any], raw: bytes) -> None:
+    def record_mavlink(
+        self, t_ns: int, direction: Direction, msg_type: str, fields: Mapping[str, Any], raw: bytes
+    ) -> None:
         """One MAVLink message sent (``out``) or received (``in``), decoded fields and raw bytes."""
 
     def record_event(self, t_ns: int, level: Level, message: str) -> None:
@@ -93,7 +95,9 @@ class NullRecorder:
     def record_truth(self, t_ns: int, truth: TruthRecord) -> None:
         pass
 
-    def record_mavlink(self, t_ns: int, direction: Direction, msg_type: str, fields: Mapping[str, Any], raw: bytes) -> None:
+    def record_mavlink(
+        self, t_ns: int, direction: Direction, msg_type: str, fields: Mapping[str, Any], raw: bytes
+    ) -> None:
         pass
 
     def record_event(self, t_ns: int, level: Level, message: str) -> None:

@@ -21,8 +21,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         try:
             module = importlib.import_module(module_name)
         except ModuleNotFoundError as e:
-            if e.name == module_name:
-                continue
+            if e.name is not None and (module_name + ".").startswith(e.name + "."):
+                continue  # benchmark not built yet
             raise
         bp = bsub.add_parser(name, help=help_text, description=help_text)
         module.add_arguments(bp)

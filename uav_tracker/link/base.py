@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from enum import Enum
+from enum import StrEnum
 
 from uav_tracker.types import AngleLimits, GimbalAttitude, MotionCommand
 
 
-class LinkState(str, Enum):
+class LinkState(StrEnum):
     """What the status line and the log report about the link."""
 
     DISCONNECTED = "disconnected"

@@ -1,0 +1,32 @@
+"""Shared fixtures. Real data is found via $UAV_TRACKER_DATA or ../shared/data next to the repo."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+
+
+def data_root() -> Path:
+    env = os.environ.get("UAV_TRACKER_DATA")
+    return Path(env) if env else REPO_ROOT.parent / "shared" / "data"
+
+
+def _sequence(rel: str) -> Path:
+    path = data_root() / rel
+    if not (path / "gt.txt").is_file():
+        pytest.skip(f"real data not present: {path}")
+    return path
+
+
+@pytest.fixture(scope="session")
+def pets_s2l2_dir() -> Path:
+    return _sequence("PETS2009/S2L2")
+
+
+@pytest.fixture(scope="session")
+def tud_dir() -> Path:
+    return _sequence("MOT15/TUD-Stadtmitte")
