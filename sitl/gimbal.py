@@ -1,0 +1,219 @@
+"""The simulated gimbal: angle limits, angle and rate setpoints, and two motion models.
+
+``ideal``: the paper's protocol -- a commanded angle is reached at the next step (the next frame);
+a rate setpoint moves the angle by ``rate * dt`` per step.
+
+``realistic``: commands take effect after ``latency_s``; the angle follows its target with a
+first-order lag (time constant ``tau_s``) whose speed is limited to ``max_rate_deg_s``.
+
+The model knows no wall clock: every call carries the simulated time in seconds, and
+:meth:`GimbalModel.step` advances the state to that time. Non-finite inputs never reach the state:
+a NaN angle means "keep this axis", non-finite rates are clamped or treated as zero.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from dataclasses import dataclass
+from typing import Literal
+
+from uav_tracker.errors import ConfigError
+from uav_tracker.types import AngleLimits
+
+GimbalMode = Literal["ideal", "realistic"]
+
+MAX_IDEAL_RATE_DEG_S = 3600.0
+"""Rates beyond this (e.g. inf) are clamped in ideal mode so that ``rate * dt`` stays finite."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class GimbalParams:
+    """Dynamics of the ``realistic`` gimbal (ignored by ``ideal``).
+
+    ``rate_timeout_s``: rate setpoints stop this long after the last rate command (ArduPilot: 3 s);
+    None keeps them forever (PX4). It applies to both modes and is set by the flavour.
+    """
+
+    max_rate_deg_s: float = 80.0
+    tau_s: float = 0.08
+    latency_s: float = 0.04
+    rate_timeout_s: float | None = None
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.max_rate_deg_s) and self.max_rate_deg_s > 0):
+            raise ConfigError(f"gimbal max_rate_deg_s must be > 0, got {self.max_rate_deg_s}")
+        if not (math.isfinite(self.tau_s) and self.tau_s >= 0):
+            raise ConfigError(f"gimbal tau_s must be >= 0, got {self.tau_s}")
+        if not (math.isfinite(self.latency_s) and self.latency_s >= 0):
+            raise ConfigError(f"gimbal latency_s must be >= 0, got {self.latency_s}")
+        if self.rate_timeout_s is not None and not self.rate_timeout_s > 0:
+            raise ConfigError(f"gimbal rate_timeout_s must be > 0 or None, got {self.rate_timeout_s}")
+
+
+@dataclass(frozen=True, slots=True)
+class AngleSetpoint:
+    """Absolute angles in degrees; None keeps that axis' current target."""
+
+    pitch_deg: float | None
+    yaw_deg: float | None
+
+
+@dataclass(frozen=True, slots=True)
+class RateSetpoint:
+    """Angular rates in deg/s (positive: pitch up, yaw right)."""
+
+    pitch_rate_deg_s: float
+    yaw_rate_deg_s: float
+
+
+Setpoint = AngleSetpoint | RateSetpoint
+
+
+def _finite_or_none(value: float | None) -> float | None:
+    return value if value is not None and math.isfinite(value) else None
+
+
+class GimbalModel:
+    """Pitch/yaw gimbal moved by setpoints and stepped by simulated time (seconds)."""
+
+    def __init__(
+        self,
+        *,
+        mode: GimbalMode,
+        limits: AngleLimits,
+        params: GimbalParams | None = None,
+        initial_pitch_deg: float = 0.0,
+        initial_yaw_deg: float = 0.0,
+    ) -> None:
+        if mode not in ("ideal", "realistic"):
+            raise ConfigError(f"gimbal mode must be 'ideal' or 'realistic', got {mode!r}")
+        self.mode: GimbalMode = mode
+        self.limits = limits
+        self.params = params or GimbalParams()
+        pitch, yaw = limits.clamp(initial_pitch_deg, initial_yaw_deg)
+        self._t_s = 0.0
+        self._pitch = pitch
+        self._yaw = yaw
+        self._target_pitch = pitch
+        self._target_yaw = yaw
+        self._rate: RateSetpoint | None = None
+        self._last_rate_t_s = 0.0
+        self._pitch_rate_deg_s = 0.0
+        self._yaw_rate_deg_s = 0.0
+        self._pending: deque[tuple[float, Setpoint]] = deque()
+
+    # --- state ----------------------------------------------------------------------------
+    @property
+    def time_s(self) -> float:
+        return self._t_s
+
+    @property
+    def pitch_deg(self) -> float:
+        return self._pitch
+
+    @property
+    def yaw_deg(self) -> float:
+        return self._yaw
+
+    @property
+    def rates_deg_s(self) -> tuple[float, float]:
+        """``(pitch_rate, yaw_rate)`` of the last step in deg/s."""
+        return self._pitch_rate_deg_s, self._yaw_rate_deg_s
+
+    @property
+    def target_deg(self) -> tuple[float, float]:
+        return self._target_pitch, self._target_yaw
+
+    # --- commands -------------------------------------------------------------------------
+    def command(self, setpoint: Setpoint, t_s: float) -> None:
+        """Queue a setpoint received at simulated time ``t_s`` (applied after the latency)."""
+        latency = self.params.latency_s if self.mode == "realistic" else 0.0
+        self._pending.append((t_s + latency, setpoint))
+        if latency == 0.0:
+            self._apply_due(max(t_s, self._t_s))
+
+    def _apply_due(self, t_s: float) -> None:
+        while self._pending and self._pending[0][0] <= t_s + 1e-12:
+            t_cmd, sp = self._pending.popleft()
+            self._apply(sp, t_cmd)
+
+    def _apply(self, sp: Setpoint, t_s: float) -> None:
+        if isinstance(sp, AngleSetpoint):
+            pitch = _finite_or_none(sp.pitch_deg)
+            yaw = _finite_or_none(sp.yaw_deg)
+            tp = self._target_pitch if pitch is None else pitch
+            ty = self._target_yaw if yaw is None else yaw
+            self._target_pitch, self._target_yaw = self.limits.clamp(tp, ty)
+            self._rate = None
+        else:
+            cap = self.params.max_rate_deg_s if self.mode == "realistic" else MAX_IDEAL_RATE_DEG_S
+
+            def clean(r: float) -> float:
+                if math.isnan(r):
+                    return 0.0
+                return min(max(r, -cap), cap)
+
+            self._rate = RateSetpoint(clean(sp.pitch_rate_deg_s), clean(sp.yaw_rate_deg_s))
+            self._last_rate_t_s = t_s
+            self._target_pitch, self._target_yaw = self._pitch, self._yaw
+
+    # --- time -----------------------------------------------------------------------------
+    def step(self, t_s: float) -> None:
+        """Advance the state to simulated time ``t_s`` (no-op when ``t_s`` is not in the future)."""
+        if not t_s > self._t_s:
+            self._apply_due(self._t_s)
+            return
+        p0, y0, t0 = self._pitch, self._yaw, self._t_s
+        # Integrate piecewise between command application times.
+        while self._pending and self._pending[0][0] <= t_s:
+            t_cmd = max(self._pending[0][0], self._t_s)
+            self._advance(t_cmd)
+            self._apply_due(t_cmd)
+        self._advance(t_s)
+        dt = t_s - t0
+        self._pitch_rate_deg_s = (self._pitch - p0) / dt
+        self._yaw_rate_deg_s = (self._yaw - y0) / dt
+
+    def _rate_active(self, t_s: float) -> bool:
+        if self._rate is None:
+            return False
+        timeout = self.params.rate_timeout_s
+        return timeout is None or t_s - self._last_rate_t_s <= timeout
+
+    def _advance(self, t_s: float) -> None:
+        dt = t_s - self._t_s
+        if dt <= 0:
+            return
+        if self._rate is not None:
+            # Rates run until the timeout (if any), then the target holds.
+            t_end = t_s
+            if self.params.rate_timeout_s is not None:
+                t_end = min(t_s, self._last_rate_t_s + self.params.rate_timeout_s)
+            dt_rate = max(t_end - self._t_s, 0.0)
+            tp = self._target_pitch + self._rate.pitch_rate_deg_s * dt_rate
+            ty = self._target_yaw + self._rate.yaw_rate_deg_s * dt_rate
+            self._target_pitch, self._target_yaw = self.limits.clamp(tp, ty)
+            if not self._rate_active(t_s):
+                self._rate = None
+        if self.mode == "ideal":
+            self._pitch, self._yaw = self._target_pitch, self._target_yaw
+        else:
+            self._lag(dt)
+        self._t_s = t_s
+
+    def _lag(self, dt: float) -> None:
+        tau = self.params.tau_s
+        vmax = self.params.max_rate_deg_s
+        n = max(1, math.ceil(dt / max(min(tau / 4.0, 0.005), 1e-4))) if tau > 0 else 1
+        h = dt / n
+        for _ in range(n):
+            for axis in ("pitch", "yaw"):
+                pos = getattr(self, f"_{axis}")
+                err = getattr(self, f"_target_{axis}") - pos
+                v = err / tau if tau > 0 else err / h
+                v = min(max(v, -vmax), vmax)
+                move = v * h
+                if abs(move) > abs(err):
+                    move = err
+                setattr(self, f"_{axis}", pos + move)

@@ -1,0 +1,232 @@
+"""The procedural PETS-like scene: a plaza seen by a fixed elevated camera, with walking people."""
+
+from __future__ import annotations
+
+import math
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from sitl.scene import Box, Scene, Target
+from sitl.scenes.synth import person
+from sitl.scenes.synth.background import Background, render_background
+from sitl.scenes.synth.config import SyntheticConfig
+from sitl.scenes.synth.crowd import Agent, Crowd, make_agents
+from sitl.scenes.synth.layout import Layout, make_layout
+
+MIN_INSIDE_FRACTION = 0.25
+"""A person is annotated when at least this share of its box is inside the frame ..."""
+MAX_HIDDEN_FRACTION = 0.6
+"""... and no more than this share is hidden behind buildings or props."""
+
+
+@dataclass(frozen=True, slots=True)
+class _Placed:
+    agent: Agent
+    x_m: float
+    z_m: float
+    pose: person.Pose
+    foot: tuple[float, float]
+    light: float
+    annotated: bool
+
+
+class SyntheticScene(Scene):
+    """A deterministic procedural scene (see :class:`SyntheticConfig`). Frames are BGR uint8.
+
+    Frames are returned read-only (they are cached): copy before drawing on them.
+    """
+
+    def __init__(self, config: SyntheticConfig | None = None) -> None:
+        self.config = config or SyntheticConfig()
+        cfg = self.config
+        self.name = f"synthetic-{cfg.seed}"
+        ss = np.random.SeedSequence([cfg.seed, 0x5CE7E])
+        r_layout, r_bg, r_crowd, r_noise = (np.random.default_rng(s) for s in ss.spawn(4))
+        self.layout: Layout = make_layout(r_layout, cfg.size)
+        self.background: Background = render_background(self.layout, r_bg)
+        self.agents: list[Agent] = make_agents(
+            r_crowd, self.layout, cfg.frames, cfg.fps, cfg.mean_people, cfg.quiet_fraction, cfg.group_fraction
+        )
+        self._crowd = Crowd(self.agents)
+        self._not_ground = np.where(np.isinf(self.background.depth_m), 0, 255).astype(np.uint8)
+        self._static_sum = cv2.integral((self._not_ground > 0).astype(np.uint8))  # for "any prop here?" in O(1)
+        w, h = cfg.size
+        sigma = self.layout.lighting.noise_sigma
+        self._noise: list[tuple[np.ndarray, np.ndarray]] = []
+        if cfg.sensor_noise:
+            for _ in range(2):
+                n = r_noise.normal(0.0, sigma, (h + 32, w + 32, 3))
+                self._noise.append((np.clip(n, 0, 255).astype(np.uint8), np.clip(-n, 0, 255).astype(np.uint8)))
+        self._frames: OrderedDict[int, np.ndarray] = OrderedDict()
+        self._placed: OrderedDict[int, list[_Placed]] = OrderedDict()
+        self._targets: dict[int, tuple[Target, ...]] = {}
+
+    # --- Scene API -----------------------------------------------------------------------------
+    @property
+    def frame_count(self) -> int:
+        return self.config.frames
+
+    @property
+    def fps(self) -> float:
+        return self.config.fps
+
+    @property
+    def frame_size(self) -> tuple[int, int]:
+        return self.config.size
+
+    def frame(self, index: int) -> np.ndarray:
+        self._check_index(index)
+        img = self._frames.get(index)
+        if img is not None:
+            self._frames.move_to_end(index)
+            return img
+        img = self._render(index)
+        img.flags.writeable = False
+        if self.config.cache_frames:
+            self._frames[index] = img
+            while len(self._frames) > self.config.cache_frames:
+                self._frames.popitem(last=False)
+        return img
+
+    def targets(self, index: int) -> tuple[Target, ...]:
+        self._check_index(index)
+        got = self._targets.get(index)
+        if got is None:
+            got = tuple(
+                Target(p.agent.id, _box(p.pose.extent)) for p in self._people(index) if p.annotated
+            )
+            self._targets[index] = got
+        return got
+
+    # --- internals -------------------------------------------------------------------------
+    def _people(self, index: int) -> list[_Placed]:
+        """People present at frame ``index``, far to near."""
+        got = self._placed.get(index)
+        if got is not None:
+            return got
+        cam = self.layout.camera
+        bg = self.background
+        lt = self.layout.lighting
+        w, h = self.config.size
+        t = float(index)
+        idx, xs, zs, hxs, hzs, speeds, arcs = self._crowd.at(t)
+        out: list[_Placed] = []
+        fps = self.config.fps
+        for k in range(len(idx)):
+            a = self.agents[int(idx[k])]
+            x, z, hx, hz = float(xs[k]), float(zs[k]), float(hxs[k]), float(hzs[k])
+            if z < 0.8:
+                continue
+            fx, fy = cam.project(x, z)
+            h_px = a.look.height_m * cam.px_per_m(z)
+            if fy - h_px > h or fx < -h_px or fx > w + h_px:
+                continue
+            ax, ay = cam.project(x + hx * 0.5, z + hz * 0.5)
+            vx, vy = ax - fx, ay - fy
+            n = math.hypot(vx, vy) or 1.0
+            walking = min(1.0, float(speeds[k]) * fps / 0.6)
+            phase = a.phase0 + 2.0 * math.pi * float(arcs[k]) / a.look.stride_m
+            yi, xi = int(min(max(fy, 0), h - 1)), int(min(max(fx, 0), w - 1))
+            light = float(bg.light[yi, xi])
+            k_light = (0.25 + 0.75 * light) * 1.05
+            gb, gg, gr = lt.gain_bgr
+            pz = person.pose(a.look, fx, fy, h_px, (vx / n, vy / n), walking, phase, (gb * k_light, gg * k_light, gr * k_light))
+            l, tp, r, b = pz.extent
+            area = (r - l) * (b - tp)
+            inside = max(0.0, min(r, w) - max(l, 0)) * max(0.0, min(b, h) - max(tp, 0))
+            if inside <= 0:
+                continue
+            annotated = inside >= MIN_INSIDE_FRACTION * area
+            if annotated:
+                c0, c1 = max(int(l), 0), min(int(math.ceil(r)), w)
+                r0, r1 = max(int(tp), 0), min(int(math.ceil(b)), h)
+                if r0 < r1 and c0 < c1 and self._has_static(r0, r1, c0, c1):
+                    d = bg.depth_m[r0:r1, c0:c1]
+                    if float((d < z).mean()) > MAX_HIDDEN_FRACTION:
+                        annotated = False
+            out.append(_Placed(agent=a, x_m=x, z_m=z, pose=pz, foot=(fx, fy), light=light, annotated=annotated))
+        out.sort(key=lambda p: -p.z_m)
+        self._placed[index] = out
+        while len(self._placed) > max(self.config.cache_frames, 8):
+            self._placed.popitem(last=False)
+        return out
+
+    def _has_static(self, r0: int, r1: int, c0: int, c1: int) -> bool:
+        ii = self._static_sum
+        return bool(ii[r1, c1] - ii[r0, c1] - ii[r1, c0] + ii[r0, c0] > 0)
+
+    def _render(self, index: int) -> np.ndarray:
+        bg = self.background
+        img = bg.image.copy()
+        people = self._people(index)
+        h, w = img.shape[:2]
+        self._shadows(img, people)
+        for p in people:
+            person.draw(img, p.pose)
+            l, tp, r, b = p.pose.extent
+            c0, c1 = max(int(l) - 2, 0), min(int(math.ceil(r)) + 2, w)
+            r0, r1 = max(int(tp) - 2, 0), min(int(math.ceil(b)) + 2, h)
+            if c0 >= c1 or r0 >= r1 or not self._has_static(r0, r1, c0, c1):
+                continue
+            d = bg.depth_m[r0:r1, c0:c1]
+            hidden = d < p.z_m
+            if hidden.any():
+                img[r0:r1, c0:c1][hidden] = bg.image[r0:r1, c0:c1][hidden]
+        img = cv2.GaussianBlur(img, (3, 3), 0)
+        if self._noise:
+            rng = np.random.default_rng([self.config.seed, index, 7])
+            oy, ox, k = int(rng.integers(0, 32)), int(rng.integers(0, 32)), int(rng.integers(0, len(self._noise)))
+            pos, neg = self._noise[k]
+            cv2.add(img, pos[oy : oy + h, ox : ox + w], dst=img)
+            oy2, ox2 = int(rng.integers(0, 32)), int(rng.integers(0, 32))
+            cv2.subtract(img, neg[oy2 : oy2 + h, ox2 : ox2 + w], dst=img)
+        return img
+
+    def _shadows(self, img: np.ndarray, people: list[_Placed]) -> None:
+        """Darken the ground under and behind everyone: one keep-mask, one multiply."""
+        if not people:
+            return
+        lt = self.layout.lighting
+        cam = self.layout.camera
+        h, w = img.shape[:2]
+        keep = np.full((h, w), 255, np.uint8)
+        ca, sa = math.cos(lt.sun_az_rad), math.sin(lt.sun_az_rad)
+        nx, nz = -sa, ca
+        box = [w, h, 0, 0]
+        for p in people:
+            x, z = p.x_m, p.z_m
+            fx, fy = p.foot
+            strength = max(0.0, min(lt.shadow_strength, lt.shadow_strength - (1.0 - p.light)))
+            pts = []
+            if strength > 0.08:
+                length = p.agent.look.height_m * lt.shadow_len
+                tx, tz = x + ca * length, max(z + sa * length, 0.8)
+                for wx, wz in (
+                    (x + nx * 0.22, z + nz * 0.22), (tx + nx * 0.14, tz + nz * 0.14),
+                    (tx - nx * 0.14, tz - nz * 0.14), (x - nx * 0.22, z - nz * 0.22),
+                ):
+                    pts.append(cam.project(wx, max(wz, 0.8)))
+                q = (np.asarray(pts) * person.ONE).astype(np.int32)
+                cv2.fillConvexPoly(keep, q, int(255 * (1 - strength)), cv2.LINE_AA, person.SHIFT)
+            ppm = cam.px_per_m(z)
+            rx, ry = 0.3 * ppm, 0.1 * ppm
+            cv2.ellipse(keep, (int(fx * 8), int(fy * 8)), (max(1, int(rx * 8)), max(1, int(ry * 8))), 0, 0, 360,
+                        int(255 * (1 - max(strength, 0.3))), -1, cv2.LINE_AA, 3)
+            xs = [q_[0] for q_ in pts] + [fx - rx, fx + rx]
+            ys = [q_[1] for q_ in pts] + [fy - ry, fy + ry]
+            box = [min(box[0], min(xs)), min(box[1], min(ys)), max(box[2], max(xs)), max(box[3], max(ys))]
+        c0, r0 = max(int(box[0]) - 2, 0), max(int(box[1]) - 2, 0)
+        c1, r1 = min(int(box[2]) + 3, w), min(int(box[3]) + 3, h)
+        if c0 >= c1 or r0 >= r1:
+            return
+        k = cv2.max(keep[r0:r1, c0:c1], self._not_ground[r0:r1, c0:c1])
+        roi = img[r0:r1, c0:c1]
+        cv2.multiply(roi, cv2.cvtColor(k, cv2.COLOR_GRAY2BGR), dst=roi, scale=1 / 255.0)
+
+
+def _box(extent: tuple[float, float, float, float]) -> Box:
+    l, t, r, b = extent
+    return Box(round(l, 3), round(t, 3), round(r - l, 3), round(b - t, 3))

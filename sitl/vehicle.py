@@ -1,0 +1,449 @@
+"""The simulated vehicle: autopilot + gimbal manager + gimbal + camera, on real MAVLink sockets.
+
+:class:`SitlVehicle` hovers over a :class:`~sitl.scene.Scene` and renders the virtual camera's
+window at the gimbal's current angles, frame by frame. It heartbeats as an autopilot (compid 1)
+and a gimbal device (compid 154), answers Gimbal Protocol v2 per flavour (:mod:`sitl.manager`),
+streams 281/285, and keeps the ground truth and the paper's metrics of the run.
+
+Lock-step (``lockstep=True``), for each frame ``k``:
+
+1. step the gimbal model to ``t_k = round(k * 1000 / fps)`` ms (simulated time);
+2. send GIMBAL_DEVICE_ATTITUDE_STATUS (285) with ``time_boot_ms = t_k``;
+3. render the window at that attitude, compute the ground truth, update the metrics and the
+   recorder (truth, frame), publish to the video stream if one is configured;
+4. put ``Frame(image, t_ns, index=k, sim_time_ms=t_k)`` in the feed (:meth:`SitlVehicle.lockstep_feed`);
+5. wait until the consumer has taken the frame, then until a gimbal setpoint (287, 282, 1000 or
+   205 addressed to us, accepted or not) arrives, or ``lockstep_timeout_s`` passes. Setpoints
+   are applied at the simulated time ``t_k``, so in ``ideal`` mode the angle is reached at frame
+   ``k + 1``, whatever the wall clock did. One setpoint per frame keeps runs reproducible.
+
+After the last frame (scene end or ``max_frames``) the feed ends. Free-running
+(``lockstep=False``): frames at ``scene.fps * speed`` on a monotonic timer, to the video stream.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import threading
+import time
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any
+
+from sitl.camera import CameraConfig, VirtualCamera
+from sitl.gimbal import GimbalMode, GimbalModel, GimbalParams
+from sitl.groundtruth import ViewTruth, view_truth
+from sitl.lockstep import LockstepFeed
+from sitl.manager import (
+    DEVICE_COMPID,
+    MANAGER_COMPID,
+    MOUNT_LIMITS,
+    MSG_GIMBAL_DEVICE_ATTITUDE_STATUS,
+    MSG_GIMBAL_MANAGER_STATUS,
+    AttitudeSample,
+    CameraAnnouncement,
+    Flavour,
+    GimbalManager,
+    Incoming,
+    ManagerConfig,
+    Outgoing,
+    intersect_limits,
+)
+from sitl.mav import LinkStats, MavEndpoint, check_url
+from sitl.metrics import MonitoringMetrics, MonitoringResult
+from sitl.scene import Scene
+from sitl.video import MjpegStreamer, parse_video_url
+from uav_tracker.errors import ConfigError, LinkError
+from uav_tracker.recording import NullRecorder, Recorder, TruthRecord
+from uav_tracker.types import AngleLimits, Frame, GimbalAttitude
+
+log = logging.getLogger(__name__)
+
+HEARTBEAT_INTERVAL_S = 1.0
+AP_RATE_TIMEOUT_S = 3.0
+
+
+@dataclass(frozen=True, kw_only=True)
+class SitlConfig:
+    """How the SITL runs. See the module docstring for the lock-step protocol."""
+
+    mavlink_url: str = "udpout:127.0.0.1:14550"
+    flavour: Flavour = "ardupilot"
+    gimbal: GimbalMode = "ideal"
+    gimbal_params: GimbalParams | None = None
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    lockstep: bool = True
+    lockstep_timeout_s: float = 0.5
+    initial_pitch_deg: float = 0.0
+    initial_yaw_deg: float = 0.0
+    max_frames: int | None = None
+    speed: float = 1.0
+    video_url: str | None = None
+    attitude_rate_hz: float = 10.0
+    """ardupilot's 285 stream rate (SRx_EXTRA3); px4 streams at its own 1 Hz unless told otherwise."""
+    status_rate_hz: float = 5.0
+    """ardupilot's 281 rate; px4 streams 281 at 0.5 Hz unless told otherwise."""
+    system_id: int = 1
+
+    def __post_init__(self) -> None:
+        try:
+            check_url(self.mavlink_url)
+        except LinkError as e:
+            raise ConfigError(str(e)) from e
+        if self.flavour not in ("px4", "ardupilot"):
+            raise ConfigError(f"flavour must be 'px4' or 'ardupilot', got {self.flavour!r}")
+        if self.gimbal not in ("ideal", "realistic"):
+            raise ConfigError(f"gimbal must be 'ideal' or 'realistic', got {self.gimbal!r}")
+        if not (math.isfinite(self.lockstep_timeout_s) and self.lockstep_timeout_s > 0):
+            raise ConfigError(f"lockstep_timeout_s must be > 0, got {self.lockstep_timeout_s}")
+        if not (math.isfinite(self.speed) and self.speed > 0):
+            raise ConfigError(f"speed must be > 0, got {self.speed}")
+        if self.max_frames is not None and self.max_frames < 1:
+            raise ConfigError(f"max_frames must be >= 1 or None, got {self.max_frames}")
+        if self.video_url is not None:
+            parse_video_url(self.video_url)
+        for name in ("initial_pitch_deg", "initial_yaw_deg", "attitude_rate_hz", "status_rate_hz"):
+            if not math.isfinite(getattr(self, name)):
+                raise ConfigError(f"{name} must be finite, got {getattr(self, name)}")
+        if not 1 <= self.system_id <= 255:
+            raise ConfigError(f"system_id must be 1..255, got {self.system_id}")
+
+
+class SitlVehicle:
+    """The SITL: ``start()`` -> (``lockstep_feed()`` ...) -> ``wait_finished()`` -> ``stop()`` -> ``result()``."""
+
+    def __init__(self, scene: Scene, cfg: SitlConfig, recorder: Recorder | None = None) -> None:
+        self.scene = scene
+        self.cfg = cfg
+        self.recorder: Recorder = recorder or NullRecorder()
+        self.camera = VirtualCamera(scene.frame_size, cfg.camera)
+        self.limits: AngleLimits = intersect_limits(self.camera.limits(), MOUNT_LIMITS[cfg.flavour])
+        params = cfg.gimbal_params or GimbalParams()
+        if cfg.flavour == "ardupilot" and params.rate_timeout_s is None:
+            params = replace(params, rate_timeout_s=AP_RATE_TIMEOUT_S)
+        self.gimbal = GimbalModel(
+            mode=cfg.gimbal,
+            limits=self.limits,
+            params=params,
+            initial_pitch_deg=cfg.initial_pitch_deg,
+            initial_yaw_deg=cfg.initial_yaw_deg,
+        )
+        self.fps = float(scene.fps)
+        if not (math.isfinite(self.fps) and self.fps > 0):
+            raise ConfigError(f"scene {scene.name}: fps must be > 0, got {scene.fps}")
+        self.frame_count = scene.frame_count if cfg.max_frames is None else min(scene.frame_count, cfg.max_frames)
+        self.manager = GimbalManager(
+            ManagerConfig(
+                flavour=cfg.flavour,
+                system_id=cfg.system_id,
+                limits=self.limits,
+                camera=CameraAnnouncement(
+                    resolution=cfg.camera.output_size,
+                    hfov_deg=cfg.camera.fov_h_deg,
+                    framerate_hz=self.fps * cfg.speed,
+                    video_uri=None,
+                ),
+                attitude_rate_hz=cfg.attitude_rate_hz,
+                status_rate_hz=cfg.status_rate_hz,
+            )
+        )
+        self.metrics = MonitoringMetrics()
+        self.frames_delivered = 0
+        self.lockstep_timeouts = 0
+        self.unknown_messages = 0
+        self._truths: dict[int, ViewTruth] = {}
+        self._lock = threading.RLock()
+        self._answer_cond = threading.Condition(self._lock)
+        self._answers = 0
+        self._frame_ms = 0
+        self._t0: float | None = None
+        self._stop = threading.Event()
+        self._finished = threading.Event()
+        self._feed = LockstepFeed() if cfg.lockstep else None
+        self._video: MjpegStreamer | None = None
+        self._mav = MavEndpoint(cfg.mavlink_url, system_id=cfg.system_id, on_message=self._on_message, recorder=self.recorder)
+        self._threads: list[threading.Thread] = []
+        self._started = False
+
+    # --- public API -----------------------------------------------------------------------
+    def start(self) -> None:
+        """Open the MAVLink socket (and the video server) and start the threads."""
+        if self._started:
+            return
+        self._started = True
+        if self.cfg.video_url is not None:
+            self._video = MjpegStreamer(self.cfg.video_url)
+            self._video.start()
+            cam = replace(self.manager.config.camera, video_uri=self._video.uri)
+            self.manager.config = replace(self.manager.config, camera=cam)
+        self._mav.open()
+        self._t0 = time.monotonic()
+        self.recorder.record_run_info(self._run_info())
+        self.recorder.record_event(time.monotonic_ns(), "info", f"SITL started: {self.cfg.flavour} on {self.cfg.mavlink_url}")
+        for target, name in ((self._schedule_loop, "sitl-streams"), (self._frame_loop, "sitl-frames")):
+            t = threading.Thread(target=target, name=name, daemon=True)
+            t.start()
+            self._threads.append(t)
+
+    def lockstep_feed(self) -> LockstepFeed:
+        """The in-process frame source of lock-step mode."""
+        if self._feed is None:
+            raise ConfigError("lockstep_feed() needs SitlConfig(lockstep=True)")
+        return self._feed
+
+    def wait_finished(self, timeout_s: float | None = None) -> bool:
+        """True once the last frame was delivered (and answered or timed out)."""
+        return self._finished.wait(timeout_s)
+
+    @property
+    def finished(self) -> bool:
+        return self._finished.is_set()
+
+    def stop(self) -> None:
+        """Stop the threads and close the sockets; idempotent. The recorder stays open (caller owns it)."""
+        self._stop.set()
+        with self._answer_cond:
+            self._answer_cond.notify_all()
+        for t in self._threads:
+            t.join(timeout=5.0)
+        self._threads.clear()
+        self._mav.close()
+        if self._video is not None:
+            self._video.close()
+        if self._feed is not None:
+            self._feed.end()
+
+    def result(self) -> MonitoringResult:
+        """The paper's monitoring metrics over the frames delivered so far."""
+        with self._lock:
+            return self.metrics.result()
+
+    def truth(self, frame_index: int) -> ViewTruth:
+        """Ground truth of a delivered frame; IndexError for a frame not delivered."""
+        with self._lock:
+            try:
+                return self._truths[frame_index]
+            except KeyError:
+                raise IndexError(f"frame {frame_index} has not been delivered") from None
+
+    @property
+    def attitude(self) -> GimbalAttitude:
+        """The gimbal's current attitude (time_boot_ms = simulated time of the last step)."""
+        with self._lock:
+            return GimbalAttitude(
+                pitch_deg=self.gimbal.pitch_deg, yaw_deg=self.gimbal.yaw_deg, time_boot_ms=int(self._frame_ms)
+            )
+
+    @property
+    def video_uri(self) -> str | None:
+        """The stream URI clients open with ``cv2.VideoCapture`` (None without ``video_url``)."""
+        return self._video.uri if self._video is not None else None
+
+    @property
+    def link_stats(self) -> LinkStats:
+        return self._mav.stats
+
+    @property
+    def mavlink_port(self) -> int | None:
+        """The local MAVLink port (for ``udpin:...:0``)."""
+        return self._mav.local_port
+
+    def dropped(self) -> dict[str, int]:
+        """What the SITL ignored, by reason (plus parse errors and unknown ids)."""
+        with self._lock:
+            out = dict(self.manager.dropped)
+        out["parse_errors"] = self._mav.stats.parse_errors
+        out["unknown_message_ids"] = self.unknown_messages
+        return out
+
+    # --- time -----------------------------------------------------------------------------
+    def _now_ms(self) -> int:
+        """Simulated time: the current frame's time in lock-step, scaled wall time otherwise."""
+        if self.cfg.lockstep or self._t0 is None:
+            return int(self._frame_ms)
+        return int((time.monotonic() - self._t0) * self.cfg.speed * 1000.0)
+
+    def _sample(self) -> AttitudeSample:
+        pr, yr = self.gimbal.rates_deg_s
+        return AttitudeSample(self.gimbal.pitch_deg, self.gimbal.yaw_deg, pr, yr)
+
+    # --- MAVLink in -----------------------------------------------------------------------
+    def _on_message(self, msg: Incoming) -> None:
+        if msg.src_system == self.cfg.system_id and msg.src_component in (MANAGER_COMPID, DEVICE_COMPID):
+            return  # our own traffic looped back
+        if msg.msg_type.startswith("UNKNOWN"):
+            with self._lock:
+                self.unknown_messages += 1
+            return
+        with self._answer_cond:
+            now_ms = self._now_ms()
+            if not self.cfg.lockstep:
+                self.gimbal.step(now_ms / 1000.0)
+            primary_before = self.manager.primary
+            reaction = self.manager.handle(msg, now_ms, self._sample())
+            if reaction.setpoint is not None:
+                self.gimbal.command(reaction.setpoint, now_ms / 1000.0)
+            if reaction.answered:
+                self._answers += 1
+                self._answer_cond.notify_all()
+            control_changed = self.manager.primary != primary_before
+            status = self.manager.manager_status(now_ms) if control_changed else None
+        for out in reaction.replies:
+            self._mav.send(out)
+        if status is not None:
+            self._mav.send(status)
+        t_ns = time.monotonic_ns()
+        for level, text in reaction.events:
+            getattr(log, level if level != "warning" else "warning")(text)
+            self.recorder.record_event(t_ns, level, text)
+        if reaction.dropped:
+            log.debug("dropped %s from %d/%d: %s", msg.msg_type, msg.src_system, msg.src_component, reaction.dropped)
+
+    # --- threads --------------------------------------------------------------------------
+    def _schedule_loop(self) -> None:
+        """Heartbeats (1 Hz) and the 281/285 streams at their current intervals."""
+        next_due: dict[str, float] = {"hb": 0.0, "281": 0.0, "285": 0.0}
+        try:
+            while not self._stop.is_set():
+                now = time.monotonic()
+                with self._lock:
+                    intervals = {
+                        "hb": HEARTBEAT_INTERVAL_S,
+                        "281": self.manager.stream_interval_s(MSG_GIMBAL_MANAGER_STATUS),
+                        "285": self.manager.stream_interval_s(MSG_GIMBAL_DEVICE_ATTITUDE_STATUS),
+                    }
+                due: list[Outgoing] = []
+                for key, interval in intervals.items():
+                    if interval is None:
+                        next_due[key] = now + 0.2
+                        continue
+                    if now >= next_due[key]:
+                        with self._lock:
+                            now_ms = self._now_ms()
+                            if key == "hb":
+                                due.extend(self.manager.heartbeats())
+                            elif key == "281":
+                                due.append(self.manager.manager_status(now_ms))
+                            else:
+                                if not self.cfg.lockstep:
+                                    self.gimbal.step(now_ms / 1000.0)
+                                due.append(self.manager.attitude_status(self._sample(), now_ms))
+                        next_due[key] = max(next_due[key] + interval, now + interval * 0.5)
+                for out in due:
+                    self._mav.send(out)
+                wait = min(next_due.values()) - time.monotonic()
+                self._stop.wait(min(max(wait, 0.001), 0.2))
+        except Exception:
+            log.exception("SITL stream thread failed")
+
+    def _frame_loop(self) -> None:
+        try:
+            for k in range(self.frame_count):
+                if self._stop.is_set():
+                    break
+                t_ms = round(k * 1000.0 / self.fps)
+                if not self.cfg.lockstep:
+                    t0 = self._t0 if self._t0 is not None else time.monotonic()
+                    wait = t0 + t_ms / 1000.0 / self.cfg.speed - time.monotonic()
+                    if wait > 0 and self._stop.wait(wait):
+                        break
+                self._deliver(k, t_ms)
+        except Exception:
+            log.exception("SITL frame loop failed")
+            self.recorder.record_event(time.monotonic_ns(), "error", "SITL frame loop failed")
+        finally:
+            if self._feed is not None:
+                self._feed.end()
+            self._finished.set()
+            self.recorder.record_event(
+                time.monotonic_ns(), "info", f"SITL finished after {self.frames_delivered} frames: {self.result().as_dict()}"
+            )
+
+    def _deliver(self, k: int, t_ms: int) -> None:
+        with self._lock:
+            self._frame_ms = t_ms
+            self.gimbal.step(t_ms / 1000.0)
+            pitch, yaw = self.gimbal.pitch_deg, self.gimbal.yaw_deg
+            status = self.manager.attitude_status(self._sample(), t_ms)
+        self._mav.send(status)
+        image = self.camera.render(self.scene.frame(k), pitch, yaw)
+        window = self.camera.window(pitch, yaw)
+        targets = self.scene.targets(k)
+        truth = view_truth(targets, window)
+        with self._lock:
+            self.metrics.update(truth.count, truth.centroid_distance_px)
+            self._truths[k] = truth
+            running = self.metrics.result().as_dict()
+        t_ns = time.monotonic_ns()
+        self.recorder.record_truth(t_ns, self._truth_record(k, truth, targets, pitch, yaw, running))
+        self.recorder.record_frame(t_ns, k, image)
+        if self._video is not None:
+            self._video.publish(image)
+        frame = Frame(image=image, t_ns=time.monotonic_ns(), index=k, sim_time_ms=t_ms)
+        if self._feed is None:
+            self.frames_delivered += 1
+            return
+        with self._answer_cond:
+            seen = self._answers
+        taken = self._feed.put(frame)
+        self.frames_delivered += 1
+        if not self._feed.wait_taken(taken, None, self._stop):
+            return
+        with self._answer_cond:
+            answered = self._answer_cond.wait_for(
+                lambda: self._answers > seen or self._stop.is_set(), timeout=self.cfg.lockstep_timeout_s
+            )
+        if not answered:
+            self.lockstep_timeouts += 1
+            log.debug("lock-step: no setpoint for frame %d within %.3f s", k, self.cfg.lockstep_timeout_s)
+
+    @staticmethod
+    def _truth_record(
+        k: int, truth: ViewTruth, targets: Any, pitch: float, yaw: float, running: dict[str, Any]
+    ) -> TruthRecord:
+        win = truth.window
+        boxes = [
+            (t.id, t.box.left - win.left, t.box.top - win.top, t.box.width, t.box.height)
+            for t in targets
+            if t.box.intersection_area(win) > 0
+        ]
+        return TruthRecord(
+            frame_index=k,
+            boxes=boxes,
+            visible_ids=[t.id for t in truth.visible],
+            centroid_px=truth.centroid_px,
+            label_x=truth.label.x,
+            label_y=truth.label.y,
+            pitch_deg=pitch,
+            yaw_deg=yaw,
+            metrics=running,
+        )
+
+    def _run_info(self) -> dict[str, Any]:
+        c = self.cfg
+        return {
+            "component": "sitl",
+            "scene": getattr(self.scene, "name", "scene"),
+            "frames": self.frame_count,
+            "fps": self.fps,
+            "flavour": c.flavour,
+            "gimbal": c.gimbal,
+            "gimbal_params": asdict(self.gimbal.params),
+            "lockstep": c.lockstep,
+            "lockstep_timeout_s": c.lockstep_timeout_s,
+            "speed": c.speed,
+            "mavlink_url": c.mavlink_url,
+            "video_uri": self.video_uri,
+            "camera": {
+                "window_size": list(c.camera.window_size),
+                "output_size": list(c.camera.output_size),
+                "fov_h_deg": self.camera.fov.h_deg,
+                "fov_v_deg": self.camera.fov.v_deg,
+            },
+            "limits_deg": {
+                "pitch_min": self.limits.pitch_min_deg,
+                "pitch_max": self.limits.pitch_max_deg,
+                "yaw_min": self.limits.yaw_min_deg,
+                "yaw_max": self.limits.yaw_max_deg,
+            },
+        }

@@ -1,0 +1,171 @@
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+import torch
+
+from sitl.scene import Box, Target
+from uav_tracker.errors import ConfigError, DataError
+from uav_tracker.training.augment import PhotometricConfig
+from uav_tracker.training.data import SamplerConfig, SceneFrames, WindowSampler, parse_data_spec, paste_people, Cutout
+from uav_tracker.training.train import euclidean_loss
+
+REPO = Path(__file__).resolve().parents[2]
+NO_PHOTO = PhotometricConfig(blur_p=0, sharpen_p=0, colour_p=0, illumination_p=0, noise_p=0, jpeg_p=0)
+
+
+def test_euclidean_loss_is_mean_per_sample_distance():
+    pred = torch.tensor([[0.0, 0.0], [1.0, 1.0]])
+    target = torch.tensor([[3.0, 4.0], [1.0, 1.0]])
+    assert float(euclidean_loss(pred, target)) == pytest.approx(2.5, abs=1e-4)
+
+
+def _toy_scene(rng: np.random.Generator, n: int = 6) -> SceneFrames:
+    """Dark frames 768x576 with one bright box each: the box's pixels show where the label must point."""
+    images, targets = [], []
+    for _ in range(n):
+        img = np.full((576, 768, 3), 30, np.uint8)
+        w, h = int(rng.integers(20, 50)), int(rng.integers(40, 90))
+        left, top = int(rng.integers(0, 768 - w)), int(rng.integers(0, 576 - h))
+        img[top : top + h, left : left + w] = 250
+        images.append(img)
+        targets.append((Target(1, Box(left, top, w, h)),))
+    return SceneFrames(name="toy", images=images, targets=targets)
+
+
+def test_sampled_labels_point_at_the_target_after_translation_scale_and_flip():
+    rng = np.random.default_rng(0)
+    sampler = WindowSampler(
+        [_toy_scene(rng)], config=SamplerConfig(photometric=NO_PHOTO, hflip=0.5, paste_fraction=0.0)
+    )
+    checked = flipped_seen = 0
+    for i in range(200):
+        s = sampler(np.random.default_rng([1, i]))
+        assert s.image.shape == (240, 320, 3) and s.image.dtype == np.uint8
+        assert np.all(np.abs(s.label) <= 1.0)
+        ys, xs = np.nonzero(s.image[..., 0] > 140)
+        if s.category == "empty":
+            assert s.label.tolist() == [0.0, 0.0]
+            continue
+        # the box is >50% inside: its visible part's centre is near the box centre unless it is cut
+        full = 0 < xs.min() and xs.max() < 319 and 0 < ys.min() and ys.max() < 239
+        if not full:
+            continue
+        cx, cy = (xs.min() + xs.max() + 1) / 2, (ys.min() + ys.max() + 1) / 2
+        assert s.label[0] == pytest.approx((cx - 160) / 160, abs=0.03)
+        assert s.label[1] == pytest.approx((cy - 120) / 120, abs=0.03)
+        checked += 1
+        flipped_seen += 1
+    assert checked > 40
+
+
+def test_batches_mix_empty_small_and_large_windows():
+    rng = np.random.default_rng(1)
+    sampler = WindowSampler([_toy_scene(rng, 10)], config=SamplerConfig(photometric=NO_PHOTO))
+    cats = [sampler(np.random.default_rng([2, i])).category for i in range(300)]
+    for c, lo in (("empty", 0.15), ("small", 0.15), ("large", 0.25)):
+        assert cats.count(c) / len(cats) > lo, (c, cats.count(c))
+
+
+def test_copy_paste_labels_come_from_the_pasted_boxes():
+    rng = np.random.default_rng(3)
+    bg = np.full((576, 768, 3), 20, np.uint8)
+    person = Cutout(patch=np.full((60, 24, 3), 240, np.uint8), alpha=np.ones((60, 24, 1), np.float32))
+    img, targets = paste_people(bg, [person], rng, 1, scale_range=(1.0, 1.0))
+    (t,) = targets
+    ys, xs = np.nonzero(img[..., 0] > 128)
+    assert (xs.min(), ys.min(), xs.max() + 1 - xs.min(), ys.max() + 1 - ys.min()) == (
+        t.box.left, t.box.top, t.box.width, t.box.height)
+
+
+def test_data_specs_parse_and_fail_clearly(tmp_path: Path):
+    assert parse_data_spec("synthetic:3:50").seed == 3
+    (tmp_path / "seq").mkdir()
+    s = parse_data_spec(f"{tmp_path / 'seq'}@10:20")
+    assert (s.kind, s.start, s.end) == ("mot", 10, 20)
+    with pytest.raises(DataError, match="nope"):
+        parse_data_spec(str(tmp_path / "nope"))
+    with pytest.raises(ConfigError):
+        parse_data_spec("synthetic:x")
+
+
+def test_dataset_folder_spec_is_read(tmp_path: Path):
+    from uav_tracker.training.data import load_dataset_dir
+
+    (tmp_path / "images").mkdir()
+    rows = ["file,split,scene,frame,pitch_deg,yaw_deg,label_x,label_y,visible"]
+    for i in range(4):
+        cv2.imwrite(str(tmp_path / "images" / f"{i:04d}.jpg"), np.full((240, 320, 3), 60 * i, np.uint8))
+        rows.append(f"{i:04d}.jpg,{'train' if i < 3 else 'val'},toy,{i},0,0,0.{i},-0.{i},{int(i > 0)}")
+    (tmp_path / "labels.csv").write_text("\n".join(rows) + "\n")
+    spec = parse_data_spec(f"{tmp_path}@train")
+    fw = load_dataset_dir(spec)
+    assert len(fw.images) == 3
+    np.testing.assert_allclose(fw.labels[2], [0.2, -0.2])
+
+
+def _run_cli(args: list[str], timeout: float = 240, env: dict | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [sys.executable, "-m", "uav_tracker", *args], capture_output=True, text=True, timeout=timeout,
+        cwd=REPO, env={**os.environ, **(env or {})},
+    )
+
+
+TINY_RUN = ["--data", "synthetic:0:6", "--val", "synthetic:1:4", "--epochs", "1", "--batch", "4",
+            "--samples-per-epoch", "12", "--val-samples", "8", "--workers", "0", "--no-progress"]
+
+
+@pytest.mark.slow
+def test_train_cli_writes_checkpoints_history_and_curves_then_resumes(tmp_path: Path):
+    out = tmp_path / "run"
+    r = _run_cli(["train", *TINY_RUN, "--out", str(out)])
+    assert r.returncode == 0, r.stderr[-2000:]
+    for name in ("last.pt", "best.pt", "history.json", "history.csv", "curves.png"):
+        assert (out / name).is_file(), name
+    hist = json.loads((out / "history.json").read_text())
+    assert [h["epoch"] for h in hist] == [1]
+    assert np.isfinite(hist[0]["train_loss"]) and "val_loss" in hist[0]
+    args = [a if a != "1" or i == 0 else a for i, a in enumerate(TINY_RUN)]
+    args[args.index("--epochs") + 1] = "2"
+    r = _run_cli(["train", *args, "--out", str(out), "--resume"])
+    assert r.returncode == 0, r.stderr[-2000:]
+    hist = json.loads((out / "history.json").read_text())
+    assert [h["epoch"] for h in hist] == [1, 2]
+    from uav_tracker.model.checkpoint import load_checkpoint
+
+    assert load_checkpoint(out / "last.pt").metadata["epoch"] == 2
+
+
+@pytest.mark.slow
+def test_same_seed_gives_the_same_weights(tmp_path: Path):
+    from uav_tracker.model.checkpoint import load_checkpoint
+
+    for name in ("a", "b"):
+        r = _run_cli(["train", *TINY_RUN, "--out", str(tmp_path / name), "--seed", "5"])
+        assert r.returncode == 0, r.stderr[-2000:]
+    a = load_checkpoint(tmp_path / "a" / "last.pt").model.state_dict()
+    b = load_checkpoint(tmp_path / "b" / "last.pt").model.state_dict()
+    assert all(torch.equal(a[k], b[k]) for k in a)
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(180)
+def test_two_process_gloo_ddp_trains_a_few_steps(tmp_path: Path):
+    out = tmp_path / "ddp"
+    cmd = [sys.executable, "-m", "torch.distributed.run", "--nproc_per_node", "2", "--master_port", "29531",
+           "-m", "uav_tracker", "train", *TINY_RUN, "--out", str(out), "--max-steps", "2"]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=170, cwd=REPO,
+                       env={**os.environ, "OMP_NUM_THREADS": "1"})
+    assert r.returncode == 0, r.stderr[-3000:]
+    hist = json.loads((out / "history.json").read_text())
+    assert len(hist) == 1 and np.isfinite(hist[0]["train_loss"])
+    from uav_tracker.model.checkpoint import load_checkpoint
+
+    assert load_checkpoint(out / "last.pt").metadata["world_size"] == 2

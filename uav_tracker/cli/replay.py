@@ -1,0 +1,130 @@
+"""``uav-tracker replay``: the closed loop against the SITL over real UDP, with the paper's metrics."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+from uav_tracker.cli.run import add_controller_arguments, controller_config_from_args, open_log
+
+EPILOG = """examples:
+  uav-tracker replay synthetic --frames 300                 # the README's main job
+  uav-tracker replay ../shared/data/PETS2009/S2L2 --flavour px4 --gimbal realistic
+  uav-tracker replay synthetic --method oracle --json       # ground-truth baseline, JSON for scripts
+  uav-tracker replay synthetic --protocol legacy --log logs/replay.mcap
+"""
+
+
+def _add_scene_arguments(p: argparse.ArgumentParser) -> None:
+    try:
+        from uav_tracker.cli._scene_args import add_scene_arguments
+    except ModuleNotFoundError as e:
+        if e.name != "uav_tracker.cli._scene_args":
+            raise
+        p.add_argument("scene", metavar="SCENE", help="a MOT folder, or 'synthetic' for the procedural scene")
+        p.add_argument("--seed", type=int, default=0, help="synthetic scene seed (default 0)")
+        return
+    add_scene_arguments(p)
+
+
+def _scene_spec(args: argparse.Namespace) -> Any:
+    try:
+        from uav_tracker.cli._scene_args import scene_spec_from_args
+    except ModuleNotFoundError as e:
+        if e.name != "uav_tracker.cli._scene_args":
+            raise
+        from sitl.scenes import SceneSpec
+
+        return SceneSpec(source=args.scene, seed=args.seed, frames=args.frames)
+    return scene_spec_from_args(args)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "replay",
+        help="closed loop: SITL + controller over UDP, lock-step; prints the monitoring metrics",
+        description="Start the SITL (autopilot + gimbal manager + virtual camera) on a scene and the "
+        "controller, connected over real MAVLink/UDP on 127.0.0.1 in lock-step, run the whole scene and "
+        "print the paper's monitoring metrics: average targets in the field of view, monitoring time "
+        "[%% of frames with a target] and average centroid distance [px], with frames and frames/s.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    _add_scene_arguments(p)
+    p.add_argument("--flavour", choices=("ardupilot", "px4"), default="ardupilot", help="autopilot (default ardupilot)")
+    p.add_argument(
+        "--gimbal",
+        choices=("ideal", "realistic"),
+        default="ideal",
+        help="gimbal model: ideal (reached by the next frame) or realistic (lag, slew, latency)",
+    )
+    p.add_argument(
+        "--method",
+        choices=("c3net", "oracle", "static"),
+        default="c3net",
+        help="steering: c3net (default), oracle (true centroid) or static (camera never moves)",
+    )
+    p.add_argument("--frames", type=int, default=None, help="replay at most this many frames (default: all)")
+    p.add_argument("--initial-pitch", type=float, default=0.0, help="initial gimbal pitch [deg] (default 0: centre)")
+    p.add_argument("--initial-yaw", type=float, default=0.0, help="initial gimbal yaw [deg] (default 0: centre)")
+    p.add_argument("--fov-h", type=float, default=60.0, help="virtual camera horizontal FoV [deg] (default 60)")
+    add_controller_arguments(p)
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.set_defaults(func=main)
+
+
+def main(args: argparse.Namespace) -> int:
+    from sitl.camera import CameraConfig
+    from sitl.scenes import open_scene
+    from uav_tracker.replay import JSON_KEYS, ReplayConfig, run_replay, steering_factory
+
+    camera = CameraConfig(fov_h_deg=args.fov_h)
+    config = ReplayConfig(
+        flavour=args.flavour,
+        gimbal=args.gimbal,
+        protocol=args.protocol,
+        frames=args.frames,
+        initial_pitch_deg=args.initial_pitch,
+        initial_yaw_deg=args.initial_yaw,
+        camera=camera,
+        controller=_controller_config(args, camera),
+    )
+    factory = steering_factory(args.method, model=args.model, backend=args.backend, threads=args.threads)
+    scene = open_scene(_scene_spec(args))
+    recorder = open_log(args.log)
+    total = scene.frame_count if args.frames is None else min(args.frames, scene.frame_count)
+    bar = None
+    if not args.no_progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=total, unit="frame", desc=f"replay {args.method}", file=sys.stderr, leave=False)
+    try:
+        result = run_replay(
+            scene, config, factory, recorder, on_step=(lambda rec, stats: bar.update(1)) if bar is not None else None
+        )
+    finally:
+        if bar is not None:
+            bar.close()
+        recorder.close()
+        scene.close()
+    if args.json:
+        print(json.dumps({k: result[k] for k in JSON_KEYS}))
+        return 0
+    dist = result["avg_centroid_distance_px"]
+    print(f"scene            {getattr(scene, 'name', args.scene if hasattr(args, 'scene') else '?')}")
+    print(f"method           {result['method']} ({result['flavour']}, {result['gimbal']} gimbal, {result['protocol']})")
+    print(f"targets in FoV   {result['avg_targets_in_fov']:.2f}")
+    print(f"monitoring time  {result['monitoring_time']:.1f} %")
+    print(f"centroid dist.   {'n/a' if dist is None else f'{dist:.1f} px'}")
+    print(f"frames           {result['frames']}")
+    print(f"fps              {result['fps']:.1f}")
+    return 0
+
+
+def _controller_config(args: argparse.Namespace, camera: Any) -> Any:
+    from dataclasses import replace
+
+    return replace(controller_config_from_args(args, camera.fov), record_frames=False)

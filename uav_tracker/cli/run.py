@@ -1,0 +1,214 @@
+"""``uav-tracker run``: the onboard controller -- camera frames in, MAVLink gimbal setpoints out."""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+import time
+from types import FrameType
+from typing import Any
+
+from uav_tracker.errors import ConfigError, MissingDependencyError
+from uav_tracker.geometry import FieldOfView, vertical_fov_deg
+from uav_tracker.recording import NullRecorder, Recorder
+
+EPILOG = """examples:
+  uav-tracker run --connect udpin:0.0.0.0:14550 --video udp://127.0.0.1:5600
+  uav-tracker run --connect tcp:127.0.0.1:5760 --video 0 --fov-h 62 --log flight.mcap
+  uav-tracker run --connect /dev/ttyACM0:921600 --video rtsp://10.0.0.5/stream --protocol v2 \\
+      --signing-key ~/.mavlink.key --quiet
+"""
+
+
+def add_controller_arguments(p: argparse.ArgumentParser) -> None:
+    """Options shared by ``run`` and ``replay``: the steering model and the control law."""
+    p.add_argument("--model", default=None, help="C3Net model file (default: the shipped models/c3net.onnx)")
+    p.add_argument("--backend", choices=("onnx", "torch"), default="onnx", help="inference backend (default onnx)")
+    p.add_argument("--threads", type=int, default=1, help="inference threads (default 1)")
+    p.add_argument(
+        "--mode", choices=("angle", "rate"), default="angle", help="angle setpoints or rates (default angle)"
+    )
+    p.add_argument("--max-rate", type=float, default=90.0, help="rate mode: largest rate [deg/s] (default 90)")
+    p.add_argument("--gain", type=float, default=1.0, help="gain on the smoothed displacement (default 1 = paper)")
+    p.add_argument("--dead-band", type=float, default=0.0, help="ignore |displacement| below this (default 0 = off)")
+    p.add_argument("--wma-k", type=int, default=3, help="weighted moving average length K (default 3)")
+    p.add_argument("--exact-angles", action="store_true", help="atan form of Eq. 1 instead of out * FoV / 2")
+    p.add_argument(
+        "--protocol",
+        choices=("auto", "v2", "legacy"),
+        default="auto",
+        help="gimbal protocol: auto (v2, legacy fallback), v2 only, legacy DO_MOUNT_CONTROL",
+    )
+    p.add_argument("--log", metavar="FILE.mcap", default=None, help="record the run to an MCAP flight log")
+
+
+def controller_config_from_args(args: argparse.Namespace, fov: FieldOfView) -> Any:
+    from uav_tracker.controller import ControllerConfig
+
+    return ControllerConfig(
+        fov=fov,
+        exact_angles=args.exact_angles,
+        mode=args.mode,
+        max_rate_deg_s=args.max_rate,
+        gain=args.gain,
+        dead_band=args.dead_band,
+        wma_k=args.wma_k,
+    )
+
+
+def open_log(path: str | None) -> Recorder:
+    """The MCAP recorder for ``--log`` (a NullRecorder without it)."""
+    if path is None:
+        return NullRecorder()
+    try:
+        from uav_tracker.log import open_recorder
+    except ModuleNotFoundError as e:
+        raise MissingDependencyError(f"--log {path}: the MCAP recorder (uav_tracker.log) is not available: {e}") from e
+    return open_recorder(path)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "run",
+        help="run the gimbal controller: video in, MAVLink gimbal commands out",
+        description="Run the onboard controller: read frames, estimate where the people are with C3Net, "
+        "smooth (WMA), convert to gimbal angles (Eq. 1) and command the gimbal over MAVLink "
+        "(Gimbal Protocol v2, legacy mount control fallback). Ctrl-C releases gimbal control and exits.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "--connect",
+        required=True,
+        metavar="URL",
+        help="MAVLink URL: udpin:0.0.0.0:14550, udpout:HOST:PORT, tcp:HOST:PORT or DEVICE[:BAUD]",
+    )
+    p.add_argument(
+        "--video",
+        required=True,
+        metavar="SRC",
+        help="frames: a video file, a device index, an rtsp/udp/http URL, or an image folder",
+    )
+    p.add_argument("--fov-h", type=float, default=60.0, help="camera horizontal field of view [deg] (default 60)")
+    p.add_argument(
+        "--fov-v",
+        type=float,
+        default=None,
+        help="camera vertical field of view [deg] (default: from --fov-h and a 4:3 image)",
+    )
+    add_controller_arguments(p)
+    p.add_argument(
+        "--method",
+        choices=("c3net", "static"),
+        default="c3net",
+        help="steering: c3net (default) or static (hold the gimbal: a link check)",
+    )
+    p.add_argument("--signing-key", metavar="FILE", default=None, help="MAVLink2 signing key (32 bytes or 64 hex)")
+    p.add_argument("--system-id", type=int, default=1, help="our MAVLink system id (default 1, the vehicle's)")
+    p.add_argument("--component-id", type=int, default=191, help="our MAVLink component id (default 191)")
+    p.add_argument("--connect-timeout", type=float, default=10.0, help="seconds to find the autopilot (default 10)")
+    p.add_argument(
+        "--heartbeat-timeout",
+        type=float,
+        default=1.0,
+        help="seconds without autopilot HEARTBEAT before the link counts as lost (default 1)",
+    )
+    p.add_argument("--loop", action="store_true", help="image folder: start again after the last image")
+    p.add_argument("--fps", type=float, default=None, help="image folder: deliver at this frame rate")
+    p.add_argument("--max-frames", type=int, default=None, help="stop after this many frames")
+    p.add_argument("--quiet", action="store_true", help="no status line")
+    p.set_defaults(func=main)
+
+
+class StatusLine:
+    """The one-line status on stderr, a few times a second."""
+
+    def __init__(self, link: Any, interval_s: float = 0.25, stream: Any = None) -> None:
+        self.link = link
+        self.interval_s = interval_s
+        self.stream = stream or sys.stderr
+        self._last = 0.0
+
+    def __call__(self, record: Any, stats: Any) -> None:
+        now = time.monotonic()
+        if now - self._last < self.interval_s:
+            return
+        self._last = now
+        lat = record.latency_ms.get("total", float("nan"))
+        pitch, yaw = record.reported_pitch_deg, record.reported_yaw_deg
+        att = f"pitch {pitch:+6.1f} yaw {yaw:+6.1f}" if pitch is not None and yaw is not None else "attitude ?"
+        line = (
+            f"\r{stats.fps:6.1f} fps | {lat:6.2f} ms | {att} deg | link {self.link.state.value} | "
+            f"frames {stats.frames} skipped {stats.frames_skipped} holds {stats.holds}   "
+        )
+        self.stream.write(line)
+        self.stream.flush()
+
+    def finish(self) -> None:
+        self.stream.write("\n")
+        self.stream.flush()
+
+
+def main(args: argparse.Namespace) -> int:
+    from uav_tracker.controller import Controller
+    from uav_tracker.link.mavlink import MavlinkGimbalLink, MavlinkLinkConfig
+    from uav_tracker.sources import open_source
+    from uav_tracker.steering import C3NetSteering, StaticSteering
+
+    fov_v = args.fov_v if args.fov_v is not None else vertical_fov_deg(args.fov_h, (4, 3))
+    fov = FieldOfView(h_deg=args.fov_h, v_deg=fov_v)
+    if args.max_frames is not None and args.max_frames < 1:
+        raise ConfigError(f"--max-frames must be >= 1, got {args.max_frames}")
+    config = controller_config_from_args(args, fov)
+    link_config = MavlinkLinkConfig(
+        url=args.connect,
+        system_id=args.system_id,
+        component_id=args.component_id,
+        protocol=args.protocol,
+        signing_key_path=args.signing_key,
+        heartbeat_timeout_s=args.heartbeat_timeout,
+    )
+    steering = (
+        StaticSteering()
+        if args.method == "static"
+        else C3NetSteering.from_path(args.model, backend=args.backend, threads=args.threads)
+    )
+    source = open_source(args.video, loop=args.loop, fps=args.fps)
+    recorder = open_log(args.log)
+    stop = threading.Event()
+
+    def on_signal(signum: int, _frame: FrameType | None) -> None:
+        stop.set()
+
+    previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    link = MavlinkGimbalLink(link_config, recorder)
+    status = None
+    try:
+        recorder.record_run_info(
+            {
+                "command": "run",
+                "connect": args.connect,
+                "video": args.video,
+                "model": args.model,
+                "method": args.method,
+                "fov_h_deg": fov.h_deg,
+                "fov_v_deg": fov.v_deg,
+                "protocol": args.protocol,
+            }
+        )
+        source.open()
+        link.connect(timeout_s=args.connect_timeout)
+        controller = Controller(source, steering, link, config, recorder)
+        status = None if args.quiet else StatusLine(link)
+        controller.run(max_frames=args.max_frames, stop_event=stop, on_step=status)
+    finally:
+        link.disconnect()
+        source.close()
+        recorder.close()
+        if status is not None:
+            status.finish()
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    return 0

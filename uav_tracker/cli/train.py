@@ -1,0 +1,105 @@
+"""``uav-tracker train`` and ``uav-tracker evaluate``: train C3Net; still-image error tables."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+TRAIN_EPILOG = """examples:
+  # the shipped model's recipe (S2L2 early frames + generator; S2L2 later frames for validation)
+  uav-tracker train --data ../shared/data/PETS2009/S2L2@0:290 --data synthetic:1 \\
+      --val ../shared/data/PETS2009/S2L2@300:360 --out runs/c3net --epochs 20 --seed 0
+  uav-tracker train --data DATASET_DIR@train --val DATASET_DIR@val --out runs/ds --resume
+  torchrun --nproc_per_node 2 -m uav_tracker train --data synthetic --out runs/ddp --epochs 1
+"""
+
+EVAL_EPILOG = """examples:
+  uav-tracker evaluate models/c3net.onnx --data ../shared/data/PETS2009/S2L2@370:436 \\
+      --data ../shared/data/MOT15/TUD-Stadtmitte --data synthetic:900 --json
+"""
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "train", help="train C3Net on scenes / datasets", description=__doc__, epilog=TRAIN_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("--data", action="append", required=True, metavar="SPEC",
+                   help="training source: MOT folder[@START:END], synthetic[:SEED[:FRAMES]] or DATASET_DIR[@SPLIT] "
+                        "(repeatable)")
+    p.add_argument("--val", action="append", default=[], metavar="SPEC", help="validation source (same forms)")
+    p.add_argument("--plates", action="append", default=[], metavar="SPEC",
+                   help="scene used only for its clean plate (empty background), repeatable")
+    p.add_argument("--out", type=Path, required=True, help="output folder (last.pt, best.pt, history, curves.png)")
+    p.add_argument("--epochs", type=int, default=20, help="number of epochs (default 20)")
+    p.add_argument("--batch", type=int, default=32, help="batch size per process (default 32)")
+    p.add_argument("--lr", type=float, default=1e-3, help="Adam learning rate (default 1e-3)")
+    p.add_argument("--seed", type=int, default=0, help="seed for data and weights (default 0)")
+    p.add_argument("--samples-per-epoch", type=int, default=3200, help="windows per epoch (default 3200)")
+    p.add_argument("--val-samples", type=int, default=400, help="fixed validation windows (default 400)")
+    p.add_argument("--device", default="cpu", help="cpu or cuda (default cpu)")
+    p.add_argument("--precision", choices=("auto", "bf16", "fp32"), default="auto",
+                   help="CPU training step: bf16 autocast or fp32; auto = bf16 only where the CPU has native bf16 "
+                        "(emulated bf16 is ~10x slower)")
+    p.add_argument("--workers", type=int, default=1, help="data loader processes (default 1)")
+    p.add_argument("--resume", action="store_true", help="continue from OUT/last.pt")
+    p.add_argument("--max-steps", type=int, default=None, help="stop each epoch after N steps (smoke tests)")
+    p.add_argument("--empty-fraction", type=float, default=0.3, help="share of empty windows (default 0.3)")
+    p.add_argument("--paste-fraction", type=float, default=0.3,
+                   help="share of non-empty windows made by copy-paste onto clean plates (default 0.3)")
+    p.add_argument("--no-copy-paste", action="store_true", help="disable copy-paste augmentation")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=_train)
+
+    e = sub.add_parser(
+        "evaluate", help="still-image error table of a model (paper Table 2)", description=__doc__,
+        epilog=EVAL_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    e.add_argument("model", nargs="?", default=None, help="model .onnx or .pt (default: the shipped models/c3net.onnx)")
+    e.add_argument("--data", action="append", required=True, metavar="SPEC",
+                   help="scene to evaluate: MOT folder[@START:END] or synthetic[:SEED[:FRAMES]] (repeatable)")
+    e.add_argument("--windows", type=int, default=4, help="random camera windows per frame (default 4)")
+    e.add_argument("--stride", type=int, default=2, help="use every N-th frame (default 2)")
+    e.add_argument("--seed", type=int, default=123, help="seed of the window positions (default 123)")
+    e.add_argument("--json", action="store_true", help="print JSON instead of the table")
+    e.set_defaults(func=_evaluate)
+
+
+def _train(args: argparse.Namespace) -> int:
+    from uav_tracker.training.data import SamplerConfig, parse_data_spec
+    from uav_tracker.training.train import TrainConfig, train
+
+    empty = args.empty_fraction
+    rest = 1.0 - empty
+    cfg = TrainConfig(
+        data=tuple(parse_data_spec(s) for s in args.data),
+        val=tuple(parse_data_spec(s) for s in args.val),
+        plates=tuple(parse_data_spec(s) for s in args.plates),
+        out=args.out, epochs=args.epochs, batch=args.batch, lr=args.lr, seed=args.seed,
+        samples_per_epoch=args.samples_per_epoch, val_samples=args.val_samples, device=args.device,
+        bf16=None if args.precision == "auto" else args.precision == "bf16", workers=args.workers, resume=args.resume, max_steps=args.max_steps,
+        copy_paste=not args.no_copy_paste, progress=not args.no_progress,
+        sampler=SamplerConfig(category_weights=(empty, rest * 3 / 7, rest * 4 / 7), paste_fraction=args.paste_fraction),
+    )
+    summary = train(cfg)
+    if summary:
+        print(json.dumps(summary, default=str))
+    return 0
+
+
+def _evaluate(args: argparse.Namespace) -> int:
+    from uav_tracker.model.predictor import load_predictor
+    from uav_tracker.training.data import parse_data_spec
+    from uav_tracker.training.evaluate import EvalConfig, evaluate, format_table
+
+    path = Path(args.model) if args.model else None
+    backend = "torch" if path is not None and path.suffix == ".pt" else "onnx"
+    predictor = load_predictor(path, backend=backend, threads=2)
+    cfg = EvalConfig(windows_per_frame=args.windows, stride=args.stride, seed=args.seed)
+    results = [evaluate(predictor, parse_data_spec(s), cfg) for s in args.data]
+    if args.json:
+        print(json.dumps([r.as_dict() for r in results], indent=1))
+    else:
+        print(format_table(results))
+    return 0

@@ -1,0 +1,57 @@
+"""Flight logs: MCAP recording with Foxglove well-known schemas, reading, inspection, export.
+
+``open_recorder(path)`` returns a :class:`~uav_tracker.recording.Recorder` that writes one MCAP file
+(``logs/<timestamp>.mcap`` when ``path`` is None). See :mod:`uav_tracker.log.recorder` for the
+channels, the threading and the crash-safety guarantees; :mod:`uav_tracker.log.reader` reads
+complete and truncated files back.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from uav_tracker.log.recorder import McapRecorder, RecorderConfig, RecorderStats
+
+DEFAULT_LOG_DIR = Path("logs")
+
+__all__ = ["DEFAULT_LOG_DIR", "McapRecorder", "RecorderConfig", "RecorderStats", "default_log_path", "open_recorder"]
+
+
+def default_log_path(log_dir: str | Path = DEFAULT_LOG_DIR) -> Path:
+    """``logs/20261213-045501.mcap`` (local time; ``-1``, ``-2``... appended if it exists)."""
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    base = Path(log_dir) / f"{stamp}.mcap"
+    n = 1
+    path = base
+    while path.exists():
+        path = base.with_name(f"{stamp}-{n}.mcap")
+        n += 1
+    return path
+
+
+def open_recorder(
+    path: str | Path | None,
+    *,
+    jpeg_quality: int = 80,
+    every_nth_frame: int = 1,
+    chunk_size_bytes: int = 1 << 20,
+    flush_interval_s: float = 1.0,
+    rotate_size_bytes: int | None = None,
+    rotate_duration_s: float | None = None,
+) -> McapRecorder:
+    """Start recording to ``path`` (None: ``logs/<timestamp>.mcap``). Close it with ``close()``.
+
+    Invalid settings raise ConfigError; I/O problems never raise (the recorder logs one error
+    and records nothing, see :attr:`McapRecorder.failed`).
+    """
+    config = RecorderConfig(
+        path=Path(path) if path is not None else default_log_path(),
+        jpeg_quality=jpeg_quality,
+        every_nth_frame=every_nth_frame,
+        chunk_size_bytes=chunk_size_bytes,
+        flush_interval_s=flush_interval_s,
+        rotate_size_bytes=rotate_size_bytes,
+        rotate_duration_s=rotate_duration_s,
+    )
+    return McapRecorder(config)

@@ -1,0 +1,313 @@
+"""``log info``: what a flight log holds, in one pass over the file.
+
+Duration, channels with counts and rates, gaps (frames missing, link-loss periods), commands and
+acks, the recorder's own drop counters, and the SITL metrics when present. Works on truncated
+files (partial results plus a note of what was lost).
+"""
+
+from __future__ import annotations
+
+import itertools
+import statistics
+from collections import Counter
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from uav_tracker.log import topics
+from uav_tracker.log.reader import LogReader
+
+HEARTBEAT_LOSS_S = 3.0
+"""A gap between received HEARTBEATs longer than this counts as a link-loss period."""
+FRAME_GAP_FACTOR = 2.5
+"""An interval between recorded images longer than this many median intervals is a gap."""
+
+MAV_RESULT = {0: "ACCEPTED", 1: "TEMPORARILY_REJECTED", 2: "DENIED", 3: "UNSUPPORTED", 4: "FAILED",
+              5: "IN_PROGRESS", 6: "CANCELLED"}
+MAV_CMD = {1000: "DO_GIMBAL_MANAGER_PITCHYAW", 1001: "DO_GIMBAL_MANAGER_CONFIGURE", 205: "DO_MOUNT_CONTROL",
+           204: "DO_MOUNT_CONFIGURE", 512: "REQUEST_MESSAGE", 511: "SET_MESSAGE_INTERVAL",
+           520: "REQUEST_AUTOPILOT_CAPABILITIES", 195: "DO_SET_ROI_LOCATION", 197: "DO_SET_ROI_NONE"}
+_LEVELS = {0: "unknown", 1: "debug", 2: "info", 3: "warning", 4: "error", 5: "fatal"}
+
+
+@dataclass(frozen=True, slots=True)
+class ChannelInfo:
+    """One channel: message count and rate over its own span."""
+
+    topic: str
+    schema: str | None
+    encoding: str
+    count: int
+    first_s: float
+    last_s: float
+    rate_hz: float
+
+
+@dataclass(frozen=True, slots=True)
+class Period:
+    """A time span, seconds from the start of the log."""
+
+    start_s: float
+    end_s: float
+
+    @property
+    def duration_s(self) -> float:
+        """Length of the period."""
+        return self.end_s - self.start_s
+
+
+@dataclass(kw_only=True)
+class LogInfo:
+    """Summary of one flight log (see :func:`summarize`)."""
+
+    path: str
+    size_bytes: int
+    complete: bool
+    problems: list[str]
+    start_ns: int | None
+    end_ns: int | None
+    duration_s: float
+    channels: list[ChannelInfo]
+    run: dict[str, Any] = field(default_factory=dict)
+    frames: dict[str, Any] = field(default_factory=dict)
+    controller: dict[str, Any] = field(default_factory=dict)
+    link: dict[str, Any] = field(default_factory=dict)
+    commands: dict[str, Any] = field(default_factory=dict)
+    events: dict[str, Any] = field(default_factory=dict)
+    recorder: dict[str, Any] = field(default_factory=dict)
+    metrics: dict[str, Any] | None = None
+
+    def as_dict(self) -> dict[str, Any]:
+        """JSON-able form (``log info --json``)."""
+        d = asdict(self)
+        return d
+
+
+def _rel(t_ns: int, start_ns: int) -> float:
+    return (t_ns - start_ns) / 1e9
+
+
+def _gaps(times_ns: list[int], threshold_s: float, start_ns: int) -> list[Period]:
+    return [Period(round(_rel(a, start_ns), 3), round(_rel(b, start_ns), 3))
+            for a, b in itertools.pairwise(times_ns) if (b - a) / 1e9 > threshold_s]
+
+
+def _missing_ranges(indices: list[int], stride: int) -> tuple[int, list[list[int]]]:
+    """Frame indices missing from an increasing sequence expected every ``stride``."""
+    missing = 0
+    ranges: list[list[int]] = []
+    for a, b in itertools.pairwise(indices):
+        if b - a > stride:
+            n = (b - a) // stride - 1 if stride > 1 else b - a - 1
+            if n <= 0:
+                continue
+            missing += n
+            ranges.append([a + 1, b - 1])
+    return missing, ranges
+
+
+def summarize(path: str | Path) -> LogInfo:
+    """Read the whole log once and summarise it (partial results for truncated files)."""
+    reader = LogReader(path)
+    counts: Counter[str] = Counter()
+    first: dict[str, int] = {}
+    last: dict[str, int] = {}
+    schema: dict[str, tuple[str | None, str]] = {}
+    image_times: list[int] = []
+    heartbeat_times: list[int] = []
+    steps: list[dict[str, Any]] = []
+    truth_visible: list[int] = []
+    events: list[tuple[int, int, str]] = []
+    out_types: Counter[str] = Counter()
+    in_types: Counter[str] = Counter()
+    cmd_sent: Counter[str] = Counter()
+    acks: Counter[tuple[str, str]] = Counter()
+    run: dict[str, Any] = {}
+    last_metrics: dict[str, Any] | None = None
+    last_stats: dict[str, Any] | None = None
+
+    for m in reader.iter_messages():
+        t = m.log_time_ns
+        counts[m.topic] += 1
+        first.setdefault(m.topic, t)
+        first[m.topic] = min(first[m.topic], t)
+        last[m.topic] = max(last.get(m.topic, t), t)
+        schema.setdefault(m.topic, (m.schema_name, m.encoding))
+        topic = m.topic
+        if topic == topics.CAMERA_IMAGE:
+            image_times.append(t)
+        elif topic == topics.CONTROLLER_STEP:
+            steps.append(m.decode())
+        elif topic == topics.SITL_TRUTH:
+            truth_visible.append(int(m.decode().get("visible_count", 0)))
+        elif topic == topics.SITL_METRICS:
+            last_metrics = m.decode()
+        elif topic == topics.RECORDER_STATS:
+            last_stats = m.decode()
+        elif topic == topics.RUN_INFO:
+            if not run:
+                run = m.decode()
+        elif topic == topics.EVENTS:
+            d = m.decode()
+            events.append((t, int(d.get("level", 0)), str(d.get("message", ""))))
+        elif topic.startswith(topics.MAVLINK_PREFIX) and topic != topics.MAVLINK_RAW:
+            _, _, direction, msg_type = topic.split("/", 3)
+            if direction == "out":
+                out_types[msg_type] += 1
+                if msg_type in ("COMMAND_LONG", "COMMAND_INT"):
+                    cmd = m.decode().get("command")
+                    cmd_sent[MAV_CMD.get(cmd, str(cmd))] += 1
+            else:
+                in_types[msg_type] += 1
+                if msg_type == "HEARTBEAT":
+                    heartbeat_times.append(t)
+                elif msg_type == "COMMAND_ACK":
+                    d = m.decode()
+                    cmd, res = d.get("command"), d.get("result")
+                    acks[(MAV_CMD.get(cmd, str(cmd)), MAV_RESULT.get(res, str(res)))] += 1
+
+    start = min(first.values()) if first else None
+    end = max(last.values()) if last else None
+    channels = []
+    for topic in sorted(counts):
+        a, b = first[topic], last[topic]
+        span = (b - a) / 1e9
+        rate = (counts[topic] - 1) / span if span > 0 else 0.0
+        channels.append(ChannelInfo(topic, schema[topic][0], schema[topic][1], counts[topic],
+                                    round(_rel(a, start or 0), 3), round(_rel(b, start or 0), 3), round(rate, 2)))
+    info = LogInfo(
+        path=str(reader.path), size_bytes=reader.size_bytes, complete=reader.complete,
+        problems=list(reader.problems), start_ns=start, end_ns=end,
+        duration_s=round((end - start) / 1e9, 3) if start is not None and end is not None else 0.0,
+        channels=channels,
+    )
+    if start is None:
+        return info
+    info.run = {k: run[k] for k in ("software_version", "model_hash", "model_path", "command", "scene",
+                                    "fov_h_deg", "fov_v_deg", "image_width", "image_height") if k in run}
+    stride = int(run.get("recorder", {}).get("every_nth_frame", 1) or 1)
+
+    # Frames: recorded images, gaps in time; controller steps, gaps in frame index.
+    frames: dict[str, Any] = {"images": len(image_times), "every_nth_frame": stride}
+    image_times.sort()
+    if len(image_times) >= 3:
+        dts = [(b - a) / 1e9 for a, b in itertools.pairwise(image_times)]
+        med = statistics.median(dts)
+        frames["median_interval_s"] = round(med, 4)
+        frames["max_interval_s"] = round(max(dts), 4)
+        frames["image_gaps"] = [asdict(p) for p in _gaps(image_times, max(FRAME_GAP_FACTOR * med, 0.05), start)]
+    if steps:
+        idx = sorted(int(s["frame_index"]) for s in steps if s.get("frame_index") is not None)
+        missing, ranges = _missing_ranges(idx, 1)
+        frames.update(steps=len(steps), first_index=idx[0] if idx else None, last_index=idx[-1] if idx else None,
+                      frames_missing=missing, missing_ranges=ranges[:20])
+    elif not image_times:
+        frames["note"] = "no camera frames in this log"
+    info.frames = frames
+
+    # Controller: latency and command ranges.
+    if steps:
+        totals = [float(s["latency_ms"]["total"]) for s in steps
+                  if isinstance(s.get("latency_ms"), dict) and isinstance(s["latency_ms"].get("total"), int | float)]
+        ctl: dict[str, Any] = {"steps": len(steps),
+                               "commands": sum(1 for s in steps if s.get("commanded_pitch_deg") is not None)}
+        if totals:
+            totals.sort()
+            ctl["latency_total_ms"] = {"mean": round(statistics.fmean(totals), 3),
+                                       "p50": round(totals[len(totals) // 2], 3),
+                                       "p99": round(totals[min(len(totals) - 1, int(0.99 * len(totals)))], 3),
+                                       "max": round(totals[-1], 3)}
+        for key in ("commanded_pitch_deg", "commanded_yaw_deg"):
+            vals = [float(s[key]) for s in steps if isinstance(s.get(key), int | float)]
+            if vals:
+                ctl[key.replace("commanded_", "commanded_range_")] = [round(min(vals), 3), round(max(vals), 3)]
+        info.controller = ctl
+
+    # Link: heartbeat gaps and link events.
+    link: dict[str, Any] = {"heartbeats_in": len(heartbeat_times)}
+    if heartbeat_times:
+        heartbeat_times.sort()
+        losses = _gaps(heartbeat_times, HEARTBEAT_LOSS_S, start)
+        if end - heartbeat_times[-1] > HEARTBEAT_LOSS_S * 1e9:
+            losses.append(Period(round(_rel(heartbeat_times[-1], start), 3), round(_rel(end, start), 3)))
+        link["loss_periods"] = [{**asdict(p), "duration_s": round(p.duration_s, 3)} for p in losses]
+    link_words = ("link", "heartbeat", "control", "connect")
+    link["events"] = [{"t_s": round(_rel(t, start), 3), "level": _LEVELS.get(lv, str(lv)), "message": msg}
+                      for t, lv, msg in events if any(w in msg.lower() for w in link_words)][:50]
+    info.link = link
+
+    info.commands = {"sent_by_type": dict(out_types.most_common()), "received_by_type": dict(in_types.most_common()),
+                     "commands_sent": dict(cmd_sent.most_common()),
+                     "acks": [{"command": c, "result": r, "count": n} for (c, r), n in acks.most_common()]}
+    level_counts = Counter(_LEVELS.get(lv, str(lv)) for _, lv, _ in events)
+    info.events = {"count": len(events), "by_level": dict(level_counts),
+                   "errors": [{"t_s": round(_rel(t, start), 3), "message": msg}
+                              for t, lv, msg in events if lv >= 4][:20]}
+    if last_stats is not None:
+        info.recorder = last_stats
+    if last_metrics is not None:
+        info.metrics = {k: v for k, v in last_metrics.items() if k != "frame_index"}
+    elif truth_visible:
+        info.metrics = {"frames": len(truth_visible)}
+    return info
+
+
+def format_info(info: LogInfo) -> str:
+    """Human-readable text of :func:`summarize` (``log info``)."""
+    lines = [f"{info.path}  {info.size_bytes / 1024:.1f} KiB  "
+             f"{'complete' if info.complete else 'INCOMPLETE (no footer)'}"]
+    for p in info.problems:
+        lines.append(f"  ! {p}")
+    if info.start_ns is None:
+        lines.append("  no messages")
+        return "\n".join(lines)
+    lines.append(f"duration {info.duration_s:.2f} s")
+    if info.run:
+        lines.append("run: " + ", ".join(f"{k}={v}" for k, v in info.run.items()))
+    lines.append(f"{'channel':<34} {'schema':<28} {'count':>7} {'rate Hz':>8}")
+    for c in info.channels:
+        lines.append(f"{c.topic:<34} {c.schema or '-':<28} {c.count:>7} {c.rate_hz:>8.2f}")
+    f = info.frames
+    if f:
+        nth = f.get("every_nth_frame", 1)
+        parts = [f"images {f.get('images', 0)}" + (f" (every {nth}th frame)" if nth > 1 else "")]
+        if "steps" in f:
+            parts.append(f"steps {f['steps']} (frames {f['first_index']}..{f['last_index']}, "
+                         f"{f['frames_missing']} missing)")
+        if f.get("image_gaps"):
+            parts.append(f"{len(f['image_gaps'])} image gaps, longest {f.get('max_interval_s', 0):.2f} s")
+        if "note" in f:
+            parts.append(f["note"])
+        lines.append("frames: " + "; ".join(parts))
+    if info.controller:
+        c = info.controller
+        lat = c.get("latency_total_ms")
+        lines.append(f"controller: {c['steps']} steps, {c['commands']} commands"
+                     + (f", latency total mean {lat['mean']} ms p99 {lat['p99']} ms" if lat else ""))
+    link = info.link
+    losses = link.get("loss_periods", [])
+    lines.append(f"link: {link.get('heartbeats_in', 0)} heartbeats in, {len(losses)} loss periods")
+    for p in losses:
+        lines.append(f"  lost {p['start_s']:.2f}..{p['end_s']:.2f} s ({p['duration_s']:.2f} s)")
+    for e in link.get("events", [])[:10]:
+        lines.append(f"  {e['t_s']:8.2f} s {e['level']:<7} {e['message']}")
+    cmds = info.commands
+    if cmds.get("sent_by_type"):
+        lines.append("sent: " + ", ".join(f"{k} {v}" for k, v in cmds["sent_by_type"].items()))
+    if cmds.get("commands_sent"):
+        lines.append("commands: " + ", ".join(f"{k} {v}" for k, v in cmds["commands_sent"].items()))
+    if cmds.get("acks"):
+        lines.append("acks: " + ", ".join(f"{a['command']}={a['result']} x{a['count']}" for a in cmds["acks"]))
+    ev = info.events
+    if ev.get("count"):
+        lines.append("events: " + ", ".join(f"{k} {v}" for k, v in ev["by_level"].items()))
+        for e in ev.get("errors", [])[:5]:
+            lines.append(f"  {e['t_s']:8.2f} s error {e['message']}")
+    if info.recorder:
+        r = info.recorder
+        lines.append(f"recorder: {r.get('frames_written', 0)} frames written, {r.get('frames_dropped', 0)} frames "
+                     f"dropped, {r.get('messages_dropped', 0)} messages dropped")
+    if info.metrics:
+        lines.append("metrics: " + ", ".join(f"{k}={v:.3f}" if isinstance(v, float) else f"{k}={v}"
+                                             for k, v in info.metrics.items()))
+    return "\n".join(lines)

@@ -1,0 +1,103 @@
+"""``log plot``: a PNG of one flight — commands vs attitude, C3Net raw vs WMA, latency, targets in FoV."""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+from typing import Any
+
+from uav_tracker.errors import LogError
+from uav_tracker.log import topics
+from uav_tracker.log.reader import LogReader
+
+logger = logging.getLogger(__name__)
+
+
+def _num(v: Any) -> float:
+    return float(v) if isinstance(v, int | float) else float("nan")
+
+
+def plot_log(path: str | Path, out: str | Path) -> Path:
+    """Write the plot of ``path`` to ``out`` (PNG). Raise LogError if there is nothing to plot."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    reader = LogReader(path)
+    data = reader.read_all([topics.CONTROLLER_STEP, topics.SITL_TRUTH])
+    steps = data.get(topics.CONTROLLER_STEP, [])
+    truth = data.get(topics.SITL_TRUTH, [])
+    if not steps and not truth:
+        note = f" ({reader.problems[0]})" if reader.problems else ""
+        raise LogError(f"{reader.path}: no {topics.CONTROLLER_STEP} or {topics.SITL_TRUTH} messages to plot{note}")
+    t0 = min(m.log_time_ns for m in steps + truth)
+    panels = 4 if truth else 3
+    fig, axes = plt.subplots(panels, 1, figsize=(11, 2.6 * panels + 0.6), sharex=True)
+    title = Path(path).name + ("" if reader.complete else "  (incomplete log)")
+    fig.suptitle(title)
+
+    if steps:
+        t = [(m.log_time_ns - t0) / 1e9 for m in steps]
+        s = [m.decode() for m in steps]
+        ax = axes[0]
+        ax.plot(t, [_num(x.get("commanded_pitch_deg")) for x in s], color="tab:blue", lw=1.2, label="commanded pitch")
+        ax.plot(t, [_num(x.get("reported_pitch_deg")) for x in s], color="tab:blue", lw=1.0, ls="--",
+                label="reported pitch")
+        ax.plot(t, [_num(x.get("commanded_yaw_deg")) for x in s], color="tab:orange", lw=1.2, label="commanded yaw")
+        ax.plot(t, [_num(x.get("reported_yaw_deg")) for x in s], color="tab:orange", lw=1.0, ls="--",
+                label="reported yaw")
+        if truth:
+            tt = [(m.log_time_ns - t0) / 1e9 for m in truth]
+            td = [m.decode() for m in truth]
+            ax.plot(tt, [_num(x.get("pitch_deg")) for x in td], color="tab:blue", lw=0.6, alpha=0.5, label="SITL pitch")
+            ax.plot(tt, [_num(x.get("yaw_deg")) for x in td], color="tab:orange", lw=0.6, alpha=0.5, label="SITL yaw")
+        ax.set_ylabel("gimbal [deg]")
+        ax.legend(loc="upper left", fontsize=7, ncol=3)
+        ax.grid(alpha=0.3)
+
+        ax = axes[1]
+        ax.plot(t, [_num(x.get("raw_x")) for x in s], color="tab:green", lw=0.8, alpha=0.6, label="C3Net raw x")
+        ax.plot(t, [_num(x.get("wma_x")) for x in s], color="tab:green", lw=1.5, label="WMA x")
+        ax.plot(t, [_num(x.get("raw_y")) for x in s], color="tab:purple", lw=0.8, alpha=0.6, label="C3Net raw y")
+        ax.plot(t, [_num(x.get("wma_y")) for x in s], color="tab:purple", lw=1.5, label="WMA y")
+        if truth:
+            ax.plot(tt, [_num(x.get("label_x")) for x in td], color="tab:green", lw=0.6, ls=":", label="truth x")
+            ax.plot(tt, [_num(x.get("label_y")) for x in td], color="tab:purple", lw=0.6, ls=":", label="truth y")
+        ax.set_ylabel("displacement [-1,1]")
+        ax.set_ylim(-1.05, 1.05)
+        ax.legend(loc="upper left", fontsize=7, ncol=3)
+        ax.grid(alpha=0.3)
+
+        ax = axes[2]
+        stages = sorted({k for x in s for k in (x.get("latency_ms") or {})})
+        for stage in stages:
+            ax.plot(t, [_num((x.get("latency_ms") or {}).get(stage)) for x in s], lw=1.0 if stage == "total" else 0.7,
+                    label=stage)
+        ax.set_ylabel("latency [ms]")
+        if stages:
+            ax.legend(loc="upper left", fontsize=7, ncol=len(stages))
+        else:
+            ax.text(0.5, 0.5, "no latency recorded", transform=ax.transAxes, ha="center")
+        ax.grid(alpha=0.3)
+    else:
+        for ax in axes[:3]:
+            ax.text(0.5, 0.5, f"no {topics.CONTROLLER_STEP} in this log", transform=ax.transAxes, ha="center")
+
+    if truth:
+        tt = [(m.log_time_ns - t0) / 1e9 for m in truth]
+        td = [m.decode() for m in truth]
+        ax = axes[3]
+        ax.step(tt, [int(x.get("visible_count", 0)) for x in td], where="post", color="tab:red", label="targets in FoV")
+        ax.step(tt, [len(x.get("boxes", [])) for x in td], where="post", color="grey", lw=0.7,
+                label="targets overlapping the window")
+        ax.set_ylabel("targets")
+        ax.legend(loc="upper left", fontsize=7)
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("time [s]")
+    fig.tight_layout()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return out

@@ -1,0 +1,190 @@
+"""Read flight logs back, complete or not.
+
+Always reads the file as a stream (``mcap.stream_reader.StreamReader``), never through the
+summary at the end: a log cut off by SIGKILL or power loss has no footer, and the records before
+the cut are still good. Each chunk is decoded on its own, so a corrupt chunk is reported and
+skipped; the first unreadable record ends the pass. What went wrong is collected in
+:attr:`LogReader.problems` (one line each) and :attr:`LogReader.complete` tells whether the footer
+was reached. A file that is not MCAP at all raises :class:`~uav_tracker.errors.LogError`.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import struct
+from collections.abc import Callable, Iterable, Iterator
+from pathlib import Path
+from typing import Any
+
+from uav_tracker.errors import LogError
+from uav_tracker.log.protobuf import ProtobufDecoder
+
+logger = logging.getLogger(__name__)
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
+class LogMessage:
+    """One message: topic, schema name, encoding, ``log_time_ns`` and raw ``data``; ``decode()``."""
+
+    __slots__ = ("_decoder", "data", "encoding", "log_time_ns", "schema_name", "topic")
+
+    def __init__(self, topic: str, schema_name: str | None, encoding: str, log_time_ns: int, data: bytes,
+                 decoder: Callable[[bytes], Any]) -> None:
+        self.topic = topic
+        self.schema_name = schema_name
+        self.encoding = encoding
+        self.log_time_ns = log_time_ns
+        self.data = data
+        self._decoder = decoder
+
+    def decode(self) -> Any:
+        """JSON -> dict/list; protobuf (Foxglove schemas) -> dict; anything else -> the bytes."""
+        return self._decoder(self.data)
+
+    def __repr__(self) -> str:
+        return f"LogMessage({self.topic!r}, {self.schema_name!r}, t={self.log_time_ns}, {len(self.data)} B)"
+
+
+def _raw(data: bytes) -> bytes:
+    return data
+
+
+def _json(data: bytes) -> Any:
+    return json.loads(data)
+
+
+def check_mcap(path: str | Path) -> Path:
+    """Return the path if it names an MCAP file; raise LogError with a one-line reason otherwise."""
+    p = Path(path)
+    if not p.exists():
+        raise LogError(f"{p}: no such file")
+    if p.is_dir():
+        raise LogError(f"{p}: is a directory, expected an .mcap file")
+    try:
+        with p.open("rb") as f:
+            head = f.read(len(MCAP_MAGIC))
+    except OSError as e:
+        raise LogError(f"{p}: cannot read: {e}") from e
+    if not head:
+        raise LogError(f"{p}: empty file, not an MCAP flight log")
+    if head != MCAP_MAGIC:
+        if MCAP_MAGIC.startswith(head):
+            raise LogError(f"{p}: truncated after {len(head)} bytes, nothing recoverable")
+        raise LogError(f"{p}: not an MCAP file (starts with {head[:8]!r})")
+    return p
+
+
+class LogReader:
+    """Streams the messages of one MCAP file; tolerant of truncation and corrupt chunks."""
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = check_mcap(path)
+        self.size_bytes = self.path.stat().st_size
+        self.complete = False
+        """True when the last pass reached the footer."""
+        self.problems: list[str] = []
+        """One line per problem found by the last pass (truncation, corrupt chunk...)."""
+        self.metadata: dict[str, dict[str, str]] = {}
+
+    def iter_messages(self, topics: Iterable[str] | None = None) -> Iterator[LogMessage]:
+        """Messages in file order (per topic that is log-time order), optionally only ``topics``."""
+        from mcap.records import Channel, Chunk, Footer, Message, Metadata, Schema
+        from mcap.stream_reader import StreamReader, breakup_chunk
+
+        wanted = set(topics) if topics is not None else None
+        self.complete = False
+        self.problems = []
+        schemas: dict[int, Schema] = {}
+        channels: dict[int, Channel] = {}
+        decoders: dict[int, Callable[[bytes], Any]] = {}
+        recovered = 0
+
+        def decoder_for(channel: Channel) -> Callable[[bytes], Any]:
+            fn = decoders.get(channel.id)
+            if fn is None:
+                schema = schemas.get(channel.schema_id)
+                if channel.message_encoding == "json":
+                    fn = _json
+                elif channel.message_encoding == "protobuf" and schema is not None:
+                    try:
+                        fn = ProtobufDecoder(schema.name, schema.data).decode
+                    except LogError as e:
+                        self.problems.append(f"channel {channel.topic}: {e}")
+                        fn = _raw
+                else:
+                    fn = _raw
+                decoders[channel.id] = fn
+            return fn
+
+        def handle(rec: Any) -> LogMessage | None:
+            if isinstance(rec, Schema):
+                schemas[rec.id] = rec
+            elif isinstance(rec, Channel):
+                channels[rec.id] = rec
+            elif isinstance(rec, Message):
+                ch = channels.get(rec.channel_id)
+                if ch is None:
+                    return None
+                if wanted is not None and ch.topic not in wanted:
+                    return None
+                schema = schemas.get(ch.schema_id)
+                return LogMessage(ch.topic, schema.name if schema else None, ch.message_encoding,
+                                  rec.log_time, rec.data, decoder_for(ch))
+            elif isinstance(rec, Metadata):
+                self.metadata[rec.name] = dict(rec.metadata)
+            return None
+
+        with self.path.open("rb") as f:
+            reader = StreamReader(f, emit_chunks=True, record_size_limit=max(self.size_bytes, 1024))
+            records = reader.records
+            while True:
+                try:
+                    rec = next(records)
+                except StopIteration:
+                    break
+                except Exception as e:  # truncated or corrupt: keep what was read so far
+                    self.problems.append(self._describe_stop(e, f.tell(), recovered))
+                    break
+                if isinstance(rec, Footer):
+                    self.complete = True
+                    continue
+                if isinstance(rec, Chunk):
+                    try:
+                        inner = breakup_chunk(rec, validate_crc=True)
+                    except Exception as e:
+                        self.problems.append(
+                            f"corrupt chunk (messages {rec.message_start_time}..{rec.message_end_time} ns) "
+                            f"skipped: {e or type(e).__name__}"
+                        )
+                        continue
+                    for r in inner:
+                        msg = handle(r)
+                        if msg is not None:
+                            recovered += 1
+                            yield msg
+                    continue
+                msg = handle(rec)
+                if msg is not None:
+                    recovered += 1
+                    yield msg
+        if not self.complete and not self.problems:
+            self.problems.append(f"{self.path.name}: no footer (recording did not close cleanly)")
+
+    def _describe_stop(self, e: Exception, pos: int, recovered: int) -> str:
+        from mcap.exceptions import EndOfFile
+
+        if isinstance(e, EndOfFile | struct.error) or pos >= self.size_bytes:
+            return (f"{self.path.name}: truncated at byte {self.size_bytes} (no footer); "
+                    f"{recovered} messages recovered before the cut")
+        return f"{self.path.name}: unreadable record near byte {pos}: {e}; {recovered} messages recovered before it"
+
+    def read_all(self, topics: Iterable[str] | None = None) -> dict[str, list[LogMessage]]:
+        """All messages of ``topics`` grouped by topic, each list sorted by log time."""
+        out: dict[str, list[LogMessage]] = {}
+        for m in self.iter_messages(topics):
+            out.setdefault(m.topic, []).append(m)
+        for msgs in out.values():
+            msgs.sort(key=lambda m: m.log_time_ns)
+        return out

@@ -1,0 +1,122 @@
+"""ONNX export of a C3Net checkpoint and the torch-vs-onnxruntime parity check."""
+
+from __future__ import annotations
+
+import io
+import logging
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from uav_tracker.errors import ModelError
+from uav_tracker.model.checkpoint import load_checkpoint
+from uav_tracker.model.network import C3Net
+from uav_tracker.model.preprocess import preprocess
+
+log = logging.getLogger(__name__)
+
+OPSET = 17
+INPUT_NAME = "image"
+OUTPUT_NAME = "displacement"
+
+
+@dataclass(frozen=True, slots=True)
+class ParityReport:
+    """Max abs difference torch vs onnxruntime on random and real frames."""
+
+    random_frames: int
+    random_max_abs_diff: float
+    real_frames: int
+    real_max_abs_diff: float | None
+    tolerance: float
+
+    @property
+    def ok(self) -> bool:
+        worst = max(self.random_max_abs_diff, self.real_max_abs_diff or 0.0)
+        return worst <= self.tolerance
+
+    def as_dict(self) -> dict[str, float | int | bool | None]:
+        return {
+            "random_frames": self.random_frames, "random_max_abs_diff": self.random_max_abs_diff,
+            "real_frames": self.real_frames, "real_max_abs_diff": self.real_max_abs_diff,
+            "tolerance": self.tolerance, "ok": self.ok,
+        }
+
+
+def export_onnx(model: C3Net, out: str | Path, *, metadata: dict[str, str] | None = None) -> Path:
+    """Write ``model`` as fp32 ONNX (opset 17, dynamic batch), graph-optimised (portable basic level)."""
+    import onnx
+    import onnxruntime as ort
+
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    model = model.eval().float().cpu()
+    w, h = model.config.input_size
+    buf = io.BytesIO()
+    with torch.no_grad():
+        torch.onnx.export(
+            model, (torch.zeros(1, 3, h, w),), buf, input_names=[INPUT_NAME], output_names=[OUTPUT_NAME],
+            opset_version=OPSET, dynamic_axes={INPUT_NAME: {0: "batch"}, OUTPUT_NAME: {0: "batch"}},
+            do_constant_folding=True, dynamo=False,
+        )
+    # Graph optimisation at the portable level (constant folding, redundant node elimination);
+    # hardware-specific fusions are applied again by onnxruntime at load time (ORT_ENABLE_ALL).
+    so = ort.SessionOptions()
+    so.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_BASIC
+    tmp = out.with_suffix(".opt.onnx")
+    so.optimized_model_filepath = str(tmp)
+    so.log_severity_level = 3
+    ort.InferenceSession(buf.getvalue(), so, providers=["CPUExecutionProvider"])
+    proto = onnx.load(str(tmp))
+    tmp.unlink()
+    proto.producer_name = "uav-tracker"
+    for k, v in {"input": "RGB float32 1x3x240x320 in [0,1] (uav_tracker.model.preprocess)",
+                 "output": "normalised displacement (x right, y down) in [-1,1]",
+                 "config": str(model.config.to_dict()), **(metadata or {})}.items():
+        entry = proto.metadata_props.add()
+        entry.key, entry.value = k, str(v)
+    onnx.checker.check_model(proto)
+    onnx.save(proto, str(out))
+    log.info("wrote %s (%d bytes)", out, out.stat().st_size)
+    return out
+
+
+def parity_check(
+    model: C3Net, onnx_path: str | Path, *, real_frames: Sequence[np.ndarray] = (), random_frames: int = 8,
+    seed: int = 0, tolerance: float = 1e-4,
+) -> ParityReport:
+    """Compare torch (fp32) and onnxruntime outputs on random inputs and on real BGR frames."""
+    from uav_tracker.model.predictor import OnnxPredictor
+
+    model = model.eval().float().cpu()
+    pred = OnnxPredictor(onnx_path, threads=1)
+    w, h = model.config.input_size
+    rng = np.random.default_rng(seed)
+    x = rng.random((random_frames, 3, h, w), dtype=np.float32)
+    with torch.no_grad():
+        t = model(torch.from_numpy(x)).numpy()
+    o = pred._run(x)
+    rnd = float(np.abs(t - o).max())
+    real = None
+    if len(real_frames):
+        xr = np.concatenate([preprocess(f, size=(w, h)) for f in real_frames])
+        with torch.no_grad():
+            tr = model(torch.from_numpy(xr)).numpy()
+        real = float(np.abs(tr - pred._run(xr)).max())
+    return ParityReport(random_frames, rnd, len(real_frames), real, tolerance)
+
+
+def export_checkpoint(
+    checkpoint: str | Path, out: str | Path, *, real_frames: Sequence[np.ndarray] = (), tolerance: float = 1e-4,
+) -> ParityReport:
+    """Export a checkpoint to ONNX and check parity; ModelError when parity fails."""
+    ck = load_checkpoint(checkpoint)
+    meta = {"checkpoint": Path(checkpoint).name, "epoch": str(ck.metadata.get("epoch", ""))}
+    path = export_onnx(ck.model, out, metadata=meta)
+    report = parity_check(ck.model, path, real_frames=real_frames, tolerance=tolerance)
+    if not report.ok:
+        raise ModelError(f"{path}: torch/onnxruntime parity failed: {report.as_dict()}")
+    return report

@@ -1,0 +1,150 @@
+"""Predictors: one interface, an onnxruntime backend (default, no torch) and a torch backend.
+
+Both share :func:`uav_tracker.model.preprocess.preprocess`. A NaN/inf output raises
+:class:`ModelError`; a missing or unreadable model file raises :class:`ModelError` naming the path.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+import uav_tracker
+from uav_tracker.errors import ConfigError, FrameError, ModelError
+from uav_tracker.model.preprocess import INPUT_SIZE, preprocess
+from uav_tracker.types import Displacement
+
+log = logging.getLogger(__name__)
+
+MODELS_DIR = Path(uav_tracker.__file__).resolve().parents[1] / "models"
+DEFAULT_MODEL_PATH = MODELS_DIR / "c3net.onnx"
+"""The shipped network (ONNX)."""
+DEFAULT_TORCH_MODEL_PATH = MODELS_DIR / "c3net.pt"
+"""The shipped network's torch weights + config."""
+
+
+def file_hash(path: Path) -> str:
+    """First 16 hex digits of the file's SHA-256."""
+    return hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+
+
+class Predictor(ABC):
+    """A C3Net backend: BGR uint8 frame -> normalised displacement in [-1, 1]."""
+
+    name: str = "predictor"
+    model_hash: str = ""
+    path: Path | None = None
+
+    @abstractmethod
+    def _run(self, batch: np.ndarray) -> np.ndarray:
+        """Network output ``Nx2`` for a preprocessed ``Nx3xHxW`` batch."""
+
+    def predict(self, image_bgr: np.ndarray) -> Displacement:
+        """The displacement for one BGR uint8 frame of any size."""
+        out = self._checked(self._run(preprocess(image_bgr, size=self.input_size)))
+        return Displacement(float(out[0, 0]), float(out[0, 1]))
+
+    def predict_batch(self, images: Sequence[np.ndarray] | np.ndarray) -> np.ndarray:
+        """Displacements ``Nx2`` (float32) for a sequence (or ``NxHxWx3`` array) of BGR uint8 frames."""
+        if len(images) == 0:
+            raise FrameError("predict_batch needs at least one image")
+        batch = np.concatenate([preprocess(im, size=self.input_size) for im in images])
+        return self._checked(self._run(batch))
+
+    @property
+    def input_size(self) -> tuple[int, int]:
+        return INPUT_SIZE
+
+    def _checked(self, out: np.ndarray) -> np.ndarray:
+        out = np.asarray(out, dtype=np.float32)
+        if out.ndim != 2 or out.shape[1] != 2:
+            raise ModelError(f"{self.path}: model output has shape {out.shape}, expected Nx2")
+        if not np.isfinite(out).all():
+            raise ModelError(f"{self.path}: model produced a non-finite output {out.tolist()[:4]}")
+        return out
+
+
+class OnnxPredictor(Predictor):
+    """onnxruntime backend (CPU). Imports onnxruntime only, never torch."""
+
+    def __init__(self, path: str | Path, threads: int = 1) -> None:
+        try:
+            import onnxruntime as ort
+        except ImportError as e:  # pragma: no cover - onnxruntime is a core dependency
+            from uav_tracker.errors import MissingDependencyError
+
+            raise MissingDependencyError("onnxruntime is not installed: pip install onnxruntime") from e
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise ModelError(f"{self.path}: model file not found")
+        if threads < 1:
+            raise ConfigError(f"threads must be >= 1, got {threads}")
+        so = ort.SessionOptions()
+        so.intra_op_num_threads = threads
+        so.inter_op_num_threads = 1
+        so.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+        so.log_severity_level = 3
+        try:
+            self._session = ort.InferenceSession(str(self.path), so, providers=["CPUExecutionProvider"])
+        except Exception as e:  # noqa: BLE001 - onnxruntime raises its own exception types
+            raise ModelError(f"{self.path}: cannot load ONNX model ({type(e).__name__}: {e})") from e
+        inputs = self._session.get_inputs()
+        if len(inputs) != 1:
+            raise ModelError(f"{self.path}: expected one input, the model has {len(inputs)}")
+        self._input = inputs[0].name
+        shape = inputs[0].shape
+        h, w = shape[2], shape[3]
+        self._size = (w, h) if isinstance(w, int) and isinstance(h, int) else INPUT_SIZE
+        self.threads = threads
+        self.name = f"onnxruntime-{threads}t"
+        self.model_hash = file_hash(self.path)
+
+    @property
+    def input_size(self) -> tuple[int, int]:
+        return self._size
+
+    def _run(self, batch: np.ndarray) -> np.ndarray:
+        return self._session.run(None, {self._input: batch})[0]
+
+
+class TorchPredictor(Predictor):
+    """torch backend, from a checkpoint written by :func:`uav_tracker.model.checkpoint.save_checkpoint`."""
+
+    def __init__(self, checkpoint: str | Path, device: str = "cpu", threads: int | None = None) -> None:
+        import torch
+
+        from uav_tracker.model.checkpoint import load_checkpoint
+
+        self.path = Path(checkpoint)
+        ck = load_checkpoint(self.path, map_location=device)
+        self._torch = torch
+        self._device = torch.device(device)
+        self.model = ck.model.to(self._device).eval()
+        self.config = ck.config
+        self.metadata = ck.metadata
+        if threads is not None:
+            torch.set_num_threads(threads)
+        self.name = f"torch-{device}"
+        self.model_hash = file_hash(self.path)
+
+    @property
+    def input_size(self) -> tuple[int, int]:
+        return self.config.input_size
+
+    def _run(self, batch: np.ndarray) -> np.ndarray:
+        with self._torch.inference_mode():
+            return self.model(self._torch.from_numpy(batch).to(self._device)).float().cpu().numpy()
+
+
+def load_predictor(path: str | Path | None = None, backend: str = "onnx", threads: int = 1) -> Predictor:
+    """Open a model. ``path=None``: the shipped model (``models/c3net.onnx`` or ``models/c3net.pt``)."""
+    if backend == "onnx":
+        return OnnxPredictor(DEFAULT_MODEL_PATH if path is None else path, threads=threads)
+    if backend == "torch":
+        return TorchPredictor(DEFAULT_TORCH_MODEL_PATH if path is None else path, threads=threads)
+    raise ConfigError(f"backend must be 'onnx' or 'torch', got {backend!r}")

@@ -1,0 +1,210 @@
+"""Closed-loop replay: the SITL and the controller, connected over real UDP on 127.0.0.1, lock-step.
+
+:func:`run_replay` starts :class:`sitl.vehicle.SitlVehicle` on a scene (autopilot + gimbal manager
+speaking MAVLink to ``udpout:127.0.0.1:PORT``), connects a :class:`MavlinkGimbalLink` on
+``udpin:127.0.0.1:PORT``, and runs the :class:`Controller` on the SITL's lock-step feed until the
+scene ends. It returns the paper's three monitoring metrics, the frame count and the loop's
+frames per second. Every steering method starts from the same initial camera position.
+"""
+
+from __future__ import annotations
+
+import logging
+import socket
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from sitl.camera import CameraConfig
+from sitl.scene import Scene
+from uav_tracker.controller import Controller, ControllerConfig, ControllerStats
+from uav_tracker.errors import ConfigError
+from uav_tracker.link.mavlink import PROTOCOLS, MavlinkGimbalLink, MavlinkLinkConfig
+from uav_tracker.recording import Direction, Level, NullRecorder, Recorder, StepRecord, TruthRecord
+from uav_tracker.steering import OracleSteering, StaticSteering, SteeringMethod
+
+log = logging.getLogger(__name__)
+
+METHODS = ("c3net", "oracle", "static")
+FLAVOURS = ("ardupilot", "px4")
+GIMBALS = ("ideal", "realistic")
+JSON_KEYS = ("avg_targets_in_fov", "monitoring_time", "avg_centroid_distance_px", "frames", "fps")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ReplayConfig:
+    """One closed-loop run. ``frames=None`` replays the whole scene."""
+
+    flavour: str = "ardupilot"
+    gimbal: str = "ideal"
+    protocol: str = "auto"
+    frames: int | None = None
+    initial_pitch_deg: float = 0.0
+    initial_yaw_deg: float = 0.0
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    controller: ControllerConfig | None = None
+    """None: the defaults with the camera's field of view."""
+    lockstep_timeout_s: float = 2.0
+    heartbeat_timeout_s: float = 3.0
+    """Generous: a loaded machine must not turn a lock-step replay into a link loss."""
+    connect_timeout_s: float = 20.0
+    finish_timeout_s: float = 20.0
+
+    def __post_init__(self) -> None:
+        if self.flavour not in FLAVOURS:
+            raise ConfigError(f"flavour must be one of {FLAVOURS}, got {self.flavour!r}")
+        if self.gimbal not in GIMBALS:
+            raise ConfigError(f"gimbal must be one of {GIMBALS}, got {self.gimbal!r}")
+        if self.protocol not in PROTOCOLS:
+            raise ConfigError(f"protocol must be one of {PROTOCOLS}, got {self.protocol!r}")
+        if self.frames is not None and self.frames < 1:
+            raise ConfigError(f"frames must be >= 1, got {self.frames}")
+
+    def controller_config(self) -> ControllerConfig:
+        """The controller's config; frames are recorded by the SITL side (once per frame)."""
+        return self.controller or ControllerConfig(fov=self.camera.fov, record_frames=False)
+
+
+SteeringFactory = Callable[[Any], SteeringMethod]
+"""Builds the steering method for a started SITL (the oracle needs its ground truth)."""
+
+
+def steering_factory(
+    method: str, *, model: str | None = None, backend: str = "onnx", threads: int = 1
+) -> SteeringFactory:
+    """The factory for a ``--method`` name: ``c3net`` (the model), ``oracle`` (ground truth), ``static``."""
+    if method == "oracle":
+        return lambda sitl: OracleSteering(lambda k: sitl.truth(k).label)
+    if method == "static":
+        return lambda sitl: StaticSteering()
+    if method == "c3net":
+        from uav_tracker.steering import C3NetSteering
+
+        steering = C3NetSteering.from_path(model, backend=backend, threads=threads)  # load once, fail early
+        return lambda sitl: steering
+    raise ConfigError(f"method must be one of {METHODS}, got {method!r}")
+
+
+class _SitlSideRecorder:
+    """The SITL's view of the shared recorder: truth, frames and events, but not its MAVLink traffic.
+
+    The controller's link records every message in and out already; recording both ends would
+    put each message in the log twice.
+    """
+
+    def __init__(self, inner: Recorder) -> None:
+        self.inner = inner
+
+    def record_run_info(self, info: Mapping[str, Any]) -> None:
+        self.inner.record_run_info({"sitl": dict(info)})
+
+    def record_frame(self, t_ns: int, frame_index: int, image_bgr: np.ndarray) -> None:
+        self.inner.record_frame(t_ns, frame_index, image_bgr)
+
+    def record_step(self, t_ns: int, step: StepRecord) -> None:
+        self.inner.record_step(t_ns, step)
+
+    def record_truth(self, t_ns: int, truth: TruthRecord) -> None:
+        self.inner.record_truth(t_ns, truth)
+
+    def record_mavlink(
+        self, t_ns: int, direction: Direction, msg_type: str, fields: Mapping[str, Any], raw: bytes
+    ) -> None:
+        pass
+
+    def record_event(self, t_ns: int, level: Level, message: str) -> None:
+        self.inner.record_event(t_ns, level, f"sitl: {message}")
+
+    def close(self) -> None:
+        pass  # the caller owns the recorder
+
+
+def free_udp_port(host: str = "127.0.0.1") -> int:
+    """A UDP port nobody uses right now on ``host``."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind((host, 0))
+        return int(s.getsockname()[1])
+
+
+def run_replay(
+    scene: Scene,
+    config: ReplayConfig,
+    steering_factory: SteeringFactory,
+    recorder: Recorder | None = None,
+    on_step: Callable[[StepRecord, ControllerStats], None] | None = None,
+) -> dict[str, Any]:
+    """Run the closed loop over ``scene``; return the metrics, ``frames`` and ``fps`` (plus details)."""
+    from sitl.vehicle import SitlConfig, SitlVehicle
+
+    recorder = recorder or NullRecorder()
+    port = free_udp_port()
+    sitl_config = SitlConfig(
+        mavlink_url=f"udpout:127.0.0.1:{port}",
+        flavour=config.flavour,
+        gimbal=config.gimbal,
+        camera=config.camera,
+        lockstep=True,
+        lockstep_timeout_s=config.lockstep_timeout_s,
+        initial_pitch_deg=config.initial_pitch_deg,
+        initial_yaw_deg=config.initial_yaw_deg,
+        max_frames=config.frames,
+    )
+    link = MavlinkGimbalLink(
+        MavlinkLinkConfig(
+            url=f"udpin:127.0.0.1:{port}",
+            protocol=config.protocol,  # type: ignore[arg-type]
+            heartbeat_timeout_s=config.heartbeat_timeout_s,
+        ),
+        recorder,
+    )
+    sitl = SitlVehicle(scene, sitl_config, recorder=_SitlSideRecorder(recorder))
+    recorder.record_run_info(
+        {
+            "command": "replay",
+            "scene": getattr(scene, "name", "scene"),
+            "flavour": config.flavour,
+            "gimbal": config.gimbal,
+            "protocol": config.protocol,
+            "frames": config.frames,
+            "initial_pitch_deg": config.initial_pitch_deg,
+            "initial_yaw_deg": config.initial_yaw_deg,
+            "fov_h_deg": config.camera.fov.h_deg,
+            "fov_v_deg": config.camera.fov.v_deg,
+        }
+    )
+    sitl.start()
+    try:
+        link.connect(timeout_s=config.connect_timeout_s)
+        feed = sitl.lockstep_feed()
+        feed.open()
+        steering = steering_factory(sitl)
+        controller = Controller(feed, steering, link, config.controller_config(), recorder)
+        t0 = time.perf_counter()
+        stats = controller.run(on_step=on_step)
+        elapsed_s = time.perf_counter() - t0
+        if not sitl.wait_finished(config.finish_timeout_s):
+            log.warning("the SITL did not finish within %.0f s", config.finish_timeout_s)
+        result = sitl.result()
+    finally:
+        link.disconnect()
+        sitl.stop()
+    out: dict[str, Any] = {
+        "avg_targets_in_fov": result.avg_targets_in_fov,
+        "monitoring_time": result.monitoring_time,
+        "avg_centroid_distance_px": result.avg_centroid_distance_px,
+        "frames": result.frames,
+        "fps": stats.frames / elapsed_s if elapsed_s > 0 else 0.0,
+        "method": getattr(steering, "name", "?"),
+        "protocol": link.protocol,
+        "flavour": config.flavour,
+        "gimbal": config.gimbal,
+        "steps": stats.frames,
+        "setpoints_sent": stats.setpoints_sent,
+        "frames_skipped": stats.frames_skipped,
+        "holds": stats.holds,
+        "not_sent": stats.not_sent,
+    }
+    return out

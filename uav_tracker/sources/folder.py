@@ -1,0 +1,86 @@
+"""Frames from a folder of images, in sorted file-name order."""
+
+from __future__ import annotations
+
+import logging
+import time
+from pathlib import Path
+
+import cv2
+
+from uav_tracker.errors import ConfigError, SourceError
+from uav_tracker.sources.base import FrameSource, SourceStats
+from uav_tracker.types import Frame
+
+log = logging.getLogger(__name__)
+
+IMAGE_EXTENSIONS = (".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp")
+
+
+class ImageFolderSource(FrameSource):
+    """Every image of ``folder`` once, sorted by name; unreadable files are skipped and counted.
+
+    ``loop=True`` starts again after the last image (then the source never ends). ``fps`` paces
+    delivery like a camera (a monotonic-clock timer); None delivers as fast as they are read.
+    """
+
+    def __init__(self, folder: str | Path, *, loop: bool = False, fps: float | None = None) -> None:
+        if fps is not None and not fps > 0:
+            raise ConfigError(f"fps must be > 0, got {fps}")
+        self.folder = Path(folder)
+        self.loop = loop
+        self.fps = fps
+        self._next_ns: int | None = None
+        self.stats = SourceStats()
+        self._files: list[Path] = []
+        self._pos = 0
+        self._index = 0
+        self._open = False
+
+    def open(self) -> None:
+        if not self.folder.is_dir():
+            raise SourceError(f"{self.folder}: no such image folder")
+        self._files = sorted(p for p in self.folder.iterdir() if p.suffix.lower() in IMAGE_EXTENSIONS)
+        if not self._files:
+            raise SourceError(f"{self.folder}: no images ({', '.join(IMAGE_EXTENSIONS)})")
+        self._pos = 0
+        self._open = True
+
+    @property
+    def is_open(self) -> bool:
+        return self._open
+
+    @property
+    def ended(self) -> bool:
+        return self._open and not self.loop and self._pos >= len(self._files)
+
+    def read(self, timeout_s: float = 1.0) -> Frame | None:
+        if not self._open:
+            raise SourceError(f"{self.folder}: read() before open()")
+        while True:
+            if self._pos >= len(self._files):
+                if not self.loop:
+                    raise SourceError(f"{self.folder}: no more images")
+                self._pos = 0
+            path = self._files[self._pos]
+            self._pos += 1
+            image = cv2.imread(str(path), cv2.IMREAD_COLOR)
+            if image is None or image.size == 0:
+                self.stats.decode_errors += 1
+                log.warning("%s: cannot decode, skipped", path)
+                if self.loop and self.stats.decode_errors >= len(self._files) and self.stats.frames_read == 0:
+                    raise SourceError(f"{self.folder}: no image decodes")
+                continue
+            if self.fps is not None:
+                now = time.monotonic_ns()
+                if self._next_ns is not None and now < self._next_ns:
+                    time.sleep((self._next_ns - now) / 1e9)
+                    now = self._next_ns
+                self._next_ns = max(now, self._next_ns or now) + int(1e9 / self.fps)
+            frame = Frame(image=image, t_ns=time.monotonic_ns(), index=self._index)
+            self._index += 1
+            self.stats.frames_read += 1
+            return frame
+
+    def close(self) -> None:
+        self._open = False

@@ -1,0 +1,127 @@
+"""The steering seam: one frame in, a normalised displacement out.
+
+:class:`SteeringMethod` is what the controller calls. C3Net is one implementation
+(:class:`C3NetSteering`); the ground-truth oracle and the static camera are the baselines the closed
+loop is compared with; later baselines (SVM-HOG, tinyYOLO + Kalman) plug in here too.
+"""
+
+from __future__ import annotations
+
+import time
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Mapping
+from typing import Any, Protocol
+
+from uav_tracker.types import Displacement, Frame
+
+
+class Predictor(Protocol):
+    """What :class:`C3NetSteering` needs from a model (``uav_tracker.model.predictor``)."""
+
+    def predict(self, image_bgr: Any) -> Displacement:
+        """Displacement for one BGR image; raises ModelError (NaN output) or FrameError (bad frame)."""
+        ...
+
+
+class SteeringMethod(ABC):
+    """Decides where the target centroid is, as a normalised displacement from the image centre."""
+
+    name: str = "steering"
+
+    @abstractmethod
+    def predict(self, frame: Frame) -> Displacement:
+        """Displacement in [-1, 1] for ``frame``; may raise FrameError or ModelError."""
+
+    def reset(self) -> None:  # noqa: B027 - stateless methods need no reset
+        """Forget any state (tracker history) after a mode change or a link loss."""
+
+    @property
+    def last_latency_ms(self) -> Mapping[str, float]:
+        """Per-stage latency of the last :meth:`predict` (e.g. ``resize``, ``infer``); may be empty."""
+        return {}
+
+
+class C3NetSteering(SteeringMethod):
+    """C3Net through a :class:`Predictor` (onnxruntime by default, torch optional).
+
+    With a :class:`uav_tracker.model.predictor.Predictor` the two stages are timed separately
+    (``resize``: preprocessing to the network input; ``infer``: the network); any other predictor
+    is timed as a whole (``infer``).
+    """
+
+    name = "c3net"
+
+    def __init__(self, predictor: Predictor) -> None:
+        self.predictor = predictor
+        self._latency: dict[str, float] = {}
+        self._staged = _staged_predictor(predictor)
+
+    @classmethod
+    def from_path(cls, path: str | None = None, *, backend: str = "onnx", threads: int = 1) -> C3NetSteering:
+        """Load a model file with ``uav_tracker.model.predictor.load_predictor`` (None: the shipped one)."""
+        from uav_tracker.model.predictor import load_predictor
+
+        return cls(load_predictor(path, backend=backend, threads=threads))
+
+    def predict(self, frame: Frame) -> Displacement:
+        t0 = time.perf_counter_ns()
+        if self._staged is not None:
+            preprocess, p = self._staged
+            batch = preprocess(frame.image, size=p.input_size)
+            t1 = time.perf_counter_ns()
+            out = p._checked(p._run(batch))
+            t2 = time.perf_counter_ns()
+            self._latency = {"resize": (t1 - t0) / 1e6, "infer": (t2 - t1) / 1e6}
+            return Displacement(float(out[0, 0]), float(out[0, 1]))
+        out_d = self.predictor.predict(frame.image)
+        self._latency = {"infer": (time.perf_counter_ns() - t0) / 1e6}
+        return out_d
+
+    @property
+    def last_latency_ms(self) -> Mapping[str, float]:
+        return self._latency
+
+
+def _staged_predictor(predictor: Any) -> tuple[Callable[..., Any], Any] | None:
+    """``(preprocess, predictor)`` when the predictor is the model package's (stage timing), else None."""
+    try:
+        from uav_tracker.model.predictor import Predictor as ModelPredictor
+        from uav_tracker.model.preprocess import preprocess
+    except ImportError:
+        return None
+    if isinstance(predictor, ModelPredictor) and type(predictor).predict is ModelPredictor.predict:
+        return preprocess, predictor
+    return None
+
+
+class OracleSteering(SteeringMethod):
+    """Ground truth: the label of the true centroid of the frame (the SITL's ``truth(k).label``)."""
+
+    name = "oracle"
+
+    def __init__(self, truth_fn: Callable[[int], Displacement]) -> None:
+        self.truth_fn = truth_fn
+
+    def predict(self, frame: Frame) -> Displacement:
+        return self.truth_fn(frame.index)
+
+
+class StaticSteering(SteeringMethod):
+    """A static camera: never moves."""
+
+    name = "static"
+
+    def predict(self, frame: Frame) -> Displacement:
+        return Displacement(0.0, 0.0)
+
+
+class ConstantSteering(SteeringMethod):
+    """Always the same displacement (tests, bench)."""
+
+    name = "constant"
+
+    def __init__(self, d: Displacement) -> None:
+        self.d = d
+
+    def predict(self, frame: Frame) -> Displacement:
+        return self.d

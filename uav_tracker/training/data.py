@@ -1,0 +1,475 @@
+"""Training data: windows sampled on the fly from annotated scene frames, with exact labels.
+
+Every sample is produced the same way the SITL produces a camera image: a
+:class:`sitl.camera.VirtualCamera` window inside a full scene frame, rendered at 320x240, labelled by
+:func:`sitl.groundtruth.view_truth`. Translations therefore change the label exactly (the window is
+sampled from the full frame), and so do scale changes (window sizes other than 320x240, resized).
+
+Sources (``--data`` specs, see :func:`parse_data_spec`):
+
+* a MOT folder, optionally with a frame range: ``PATH@START:END`` (0-based, END exclusive);
+* ``synthetic`` / ``synthetic:SEED`` / ``synthetic:SEED:FRAMES``: the procedural generator;
+* a dataset folder written by ``uav-tracker dataset`` (``images/*.jpg`` + ``labels.csv``), optionally
+  ``DIR@train`` to pick a split (fixed windows: only flips and photometric augmentation apply).
+
+Against the "empty window" trap, the sampler also builds clean plates (per-pixel temporal median of a
+scene's frames: the background with the people removed) and copy-pastes annotated people cut from the
+training frames onto them (labels from the pasted boxes).
+"""
+
+from __future__ import annotations
+
+import csv
+import logging
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from sitl.camera import CameraConfig, VirtualCamera
+from sitl.groundtruth import view_truth
+from sitl.scene import Box, Target
+from uav_tracker.errors import ConfigError, DataError
+from uav_tracker.training.augment import PhotometricConfig, photometric
+
+log = logging.getLogger(__name__)
+
+OUTPUT_SIZE = (320, 240)
+CATEGORIES = ("empty", "small", "large")
+
+
+# --------------------------------------------------------------------------------------------
+# data specs
+@dataclass(frozen=True, kw_only=True)
+class DataSpec:
+    """One ``--data`` entry: a scene (with an optional frame range) or a dataset folder (with a split)."""
+
+    kind: str
+    """``mot``, ``synthetic`` or ``dataset``."""
+    path: str = ""
+    start: int | None = None
+    end: int | None = None
+    seed: int = 0
+    frames: int = 200
+    split: str | None = None
+
+    @property
+    def name(self) -> str:
+        if self.kind == "synthetic":
+            return f"synthetic:{self.seed}"
+        rng = f"@{self.start or 0}:{'' if self.end is None else self.end}" if self.kind == "mot" else ""
+        split = f"@{self.split}" if self.split else ""
+        return f"{Path(self.path).name}{rng}{split}"
+
+
+def parse_data_spec(text: str) -> DataSpec:
+    """Parse ``PATH[@START:END]``, ``synthetic[:SEED[:FRAMES]]`` or ``DATASET_DIR[@SPLIT]``."""
+    if text == "synthetic" or text.startswith("synthetic:"):
+        parts = text.split(":")[1:]
+        try:
+            seed = int(parts[0]) if parts else 0
+            frames = int(parts[1]) if len(parts) > 1 else 200
+        except ValueError as e:
+            raise ConfigError(f"bad synthetic spec {text!r}: expected synthetic[:SEED[:FRAMES]]") from e
+        return DataSpec(kind="synthetic", seed=seed, frames=frames)
+    path, _, suffix = text.partition("@")
+    p = Path(path)
+    if not p.exists():
+        raise DataError(f"{p}: no such data folder (expected a MOT folder, a dataset folder or 'synthetic')")
+    if (p / "labels.csv").is_file():
+        return DataSpec(kind="dataset", path=str(p), split=suffix or None)
+    start = end = None
+    if suffix:
+        a, sep, b = suffix.partition(":")
+        try:
+            start = int(a) if a else None
+            end = int(b) if b else None
+        except ValueError as e:
+            raise ConfigError(f"bad frame range in {text!r}: expected PATH@START:END") from e
+        if not sep:
+            raise ConfigError(f"bad frame range in {text!r}: expected PATH@START:END")
+    return DataSpec(kind="mot", path=str(p), start=start, end=end)
+
+
+# --------------------------------------------------------------------------------------------
+# frame banks
+@dataclass
+class SceneFrames:
+    """Full scene frames (BGR) and their targets, held in memory, plus the scene's clean plate."""
+
+    name: str
+    images: list[np.ndarray]
+    targets: list[tuple[Target, ...]]
+    plate: np.ndarray | None = None
+
+    @property
+    def size(self) -> tuple[int, int]:
+        h, w = self.images[0].shape[:2]
+        return (w, h)
+
+
+@dataclass
+class FixedWindows:
+    """Pre-rendered 320x240 windows with labels (a dataset folder)."""
+
+    name: str
+    images: list[np.ndarray]
+    labels: np.ndarray  # Nx2
+    visible: np.ndarray  # N bool
+
+
+@dataclass
+class Cutout:
+    """One person cut from a frame: the pixels of its box and a feathered alpha mask."""
+
+    patch: np.ndarray
+    alpha: np.ndarray  # HxWx1 float32
+
+
+def clean_plate(images: Sequence[np.ndarray], max_frames: int = 80) -> np.ndarray:
+    """Per-pixel temporal median of (up to ``max_frames`` evenly spaced) frames: the empty background."""
+    if not images:
+        raise DataError("clean plate: no frames")
+    idx = np.linspace(0, len(images) - 1, min(max_frames, len(images))).round().astype(int)
+    stack = np.stack([images[i] for i in idx])
+    return np.median(stack, axis=0).astype(np.uint8)
+
+
+def load_scene_frames(spec: DataSpec, *, with_plate: bool = True) -> SceneFrames:
+    """Load the frames of a MOT or synthetic spec into memory."""
+    from sitl.scenes import SceneSpec, open_scene
+
+    if spec.kind == "synthetic":
+        scene = open_scene(SceneSpec(source="synthetic", seed=spec.seed, frames=spec.frames))
+    elif spec.kind == "mot":
+        scene = open_scene(SceneSpec(source=spec.path))
+    else:
+        raise ConfigError(f"{spec.name}: not a scene spec")
+    with scene:
+        n = scene.frame_count
+        start = 0 if spec.start is None else max(0, spec.start)
+        end = n if spec.end is None else min(n, spec.end)
+        if end <= start:
+            raise ConfigError(f"{spec.name}: empty frame range {start}:{end} of {n} frames")
+        images = [np.ascontiguousarray(scene.frame(i)) for i in range(start, end)]
+        targets = [scene.targets(i) for i in range(start, end)]
+    sf = SceneFrames(name=spec.name, images=images, targets=targets)
+    if with_plate:
+        sf.plate = clean_plate(images)
+    log.info("%s: %d frames %dx%d, %d boxes", spec.name, len(images), *sf.size, sum(len(t) for t in targets))
+    return sf
+
+
+def load_dataset_dir(spec: DataSpec) -> FixedWindows:
+    """Load a dataset folder (``images/`` + ``labels.csv``), keeping rows of ``spec.split`` if given."""
+    root = Path(spec.path)
+    csv_path = root / "labels.csv"
+    images, labels, visible = [], [], []
+    with csv_path.open(newline="") as f:
+        reader = csv.DictReader(f)
+        need = {"file", "split", "label_x", "label_y", "visible"}
+        if reader.fieldnames is None or not need <= set(reader.fieldnames):
+            raise DataError(f"{csv_path}: header must contain {sorted(need)}, got {reader.fieldnames}")
+        for lineno, row in enumerate(reader, start=2):
+            if spec.split and row["split"] != spec.split:
+                continue
+            img = cv2.imread(str(root / "images" / Path(row["file"]).name), cv2.IMREAD_COLOR)
+            if img is None:
+                img = cv2.imread(str(root / row["file"]), cv2.IMREAD_COLOR)
+            if img is None:
+                raise DataError(f"{csv_path}:{lineno}: cannot read image {row['file']}")
+            if (img.shape[1], img.shape[0]) != OUTPUT_SIZE:
+                img = cv2.resize(img, OUTPUT_SIZE, interpolation=cv2.INTER_AREA)
+            try:
+                labels.append((float(row["label_x"]), float(row["label_y"])))
+                visible.append(int(float(row["visible"])) > 0)
+            except ValueError as e:
+                raise DataError(f"{csv_path}:{lineno}: bad label {row}") from e
+            images.append(img)
+    if not images:
+        raise DataError(f"{csv_path}: no rows{' in split ' + spec.split if spec.split else ''}")
+    return FixedWindows(
+        name=spec.name, images=images, labels=np.asarray(labels, np.float32), visible=np.asarray(visible)
+    )
+
+
+def cut_people(frames: SceneFrames, *, every: int = 4, min_height_px: float = 36.0, limit: int = 800) -> list[Cutout]:
+    """Cut isolated, fully visible people out of the frames (boxes overlapping nobody else)."""
+    out: list[Cutout] = []
+    w, h = frames.size
+    for i in range(0, len(frames.images), every):
+        img = frames.images[i]
+        boxes = [t.box for t in frames.targets[i]]
+        for j, b in enumerate(boxes):
+            if b.height < min_height_px or b.left < 0 or b.top < 0 or b.right > w or b.bottom > h:
+                continue
+            grown = Box(b.left - 4, b.top - 4, b.width + 8, b.height + 8)
+            if any(k != j and grown.intersection_area(o) > 0 for k, o in enumerate(boxes)):
+                continue
+            l, t = int(round(b.left)), int(round(b.top))
+            patch = img[t : t + int(round(b.height)), l : l + int(round(b.width))]
+            if patch.shape[0] < 8 or patch.shape[1] < 4:
+                continue
+            alpha = feather_mask(patch.shape[1], patch.shape[0])
+            if frames.plate is not None:
+                bg = frames.plate[t : t + patch.shape[0], l : l + patch.shape[1]]
+                alpha = alpha * silhouette(patch, bg)
+                if float(alpha.mean()) < 0.08:
+                    continue  # the person matches the background: no usable silhouette
+            out.append(Cutout(patch=patch.copy(), alpha=alpha))
+            if len(out) >= limit:
+                return out
+    return out
+
+
+def silhouette(patch: np.ndarray, background: np.ndarray, threshold: float = 28.0) -> np.ndarray:
+    """Soft foreground mask ``HxWx1`` of a person against the clean plate (background subtraction)."""
+    diff = np.abs(patch.astype(np.int16) - background.astype(np.int16)).max(axis=2).astype(np.uint8)
+    mask = (diff > threshold).astype(np.uint8) * 255
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (3, 3))
+    mask = cv2.morphologyEx(mask, cv2.MORPH_OPEN, kernel)
+    mask = cv2.morphologyEx(mask, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (7, 7)))
+    mask = cv2.GaussianBlur(mask, (5, 5), 0)
+    return (mask.astype(np.float32) / 255.0)[..., None]
+
+
+def feather_mask(w: int, h: int, edge_x: float = 0.18, edge_y: float = 0.06) -> np.ndarray:
+    """Alpha mask that fades the patch's borders (hides the box's background edges)."""
+    def ramp(n: int, frac: float) -> np.ndarray:
+        x = (np.arange(n, dtype=np.float32) + 0.5) / n
+        e = max(frac, 1e-3)
+        return np.clip(np.minimum(x, 1.0 - x) / e, 0.0, 1.0)
+
+    return (ramp(h, edge_y)[:, None] * ramp(w, edge_x)[None, :])[..., None].astype(np.float32)
+
+
+def paste_people(
+    background: np.ndarray, cutouts: Sequence[Cutout], rng: np.random.Generator, count: int,
+    scale_range: tuple[float, float] = (0.7, 1.5),
+) -> tuple[np.ndarray, tuple[Target, ...]]:
+    """Paste ``count`` random cut-outs onto a copy of ``background``; targets are the pasted boxes."""
+    img = background.copy()
+    h, w = img.shape[:2]
+    placed = []
+    for _ in range(count):
+        c = cutouts[int(rng.integers(len(cutouts)))]
+        s = float(rng.uniform(*scale_range))
+        ph, pw = max(8, int(c.patch.shape[0] * s)), max(4, int(c.patch.shape[1] * s))
+        if ph >= h or pw >= w:
+            continue
+        left = int(rng.integers(0, w - pw))
+        top = int(rng.integers(0, h - ph))
+        placed.append((top + ph, left, top, pw, ph, c))
+    placed.sort(key=lambda p: p[0])  # far (higher in the image) first, near ones occlude
+    targets = []
+    for k, (_, left, top, pw, ph, c) in enumerate(placed):
+        patch = cv2.resize(c.patch, (pw, ph), interpolation=cv2.INTER_LINEAR)
+        alpha = cv2.resize(c.alpha, (pw, ph), interpolation=cv2.INTER_LINEAR)[..., None]
+        if rng.random() < 0.5:
+            patch, alpha = patch[:, ::-1], alpha[:, ::-1]
+        roi = img[top : top + ph, left : left + pw].astype(np.float32)
+        img[top : top + ph, left : left + pw] = (alpha * patch + (1.0 - alpha) * roi).astype(np.uint8)
+        targets.append(Target(k, Box(float(left), float(top), float(pw), float(ph))))
+    return img, tuple(targets)
+
+
+# --------------------------------------------------------------------------------------------
+# the sampler
+@dataclass(frozen=True, kw_only=True)
+class SamplerConfig:
+    """Mix of the balanced batches and the augmentations."""
+
+    category_weights: tuple[float, float, float] = (0.3, 0.3, 0.4)
+    """Probability of an empty window, a small displacement and a large one."""
+    small_max: float = 0.35
+    """A window is 'small' when max(|x|, |y|) of its label is below this."""
+    paste_fraction: float = 0.3
+    """Fraction of non-empty samples built by copy-paste onto a clean plate."""
+    plate_empty_fraction: float = 0.6
+    """Fraction of empty samples taken from clean plates (the rest: empty windows of real frames)."""
+    window_scale_range: tuple[float, float] = (0.7, 1.6)
+    """Window width relative to 320 px (log-uniform): zoom in/out, labels stay exact."""
+    hflip: float = 0.5
+    photometric: PhotometricConfig = field(default_factory=PhotometricConfig)
+    augment: bool = True
+
+    def __post_init__(self) -> None:
+        if any(w < 0 for w in self.category_weights) or sum(self.category_weights) <= 0:
+            raise ConfigError(f"category_weights must be non-negative and not all 0: {self.category_weights}")
+        for name in ("paste_fraction", "plate_empty_fraction", "hflip"):
+            v = getattr(self, name)
+            if not 0.0 <= v <= 1.0:
+                raise ConfigError(f"{name}={v} must be in [0, 1]")
+        lo, hi = self.window_scale_range
+        if not 0 < lo <= hi:
+            raise ConfigError(f"window_scale_range must be 0 < lo <= hi, got {self.window_scale_range}")
+
+
+@dataclass(frozen=True, slots=True)
+class Sample:
+    """One training window (BGR 320x240), its label and what it is."""
+
+    image: np.ndarray
+    label: np.ndarray
+    category: str
+    source: str
+
+
+class WindowSampler:
+    """Draws balanced, augmented windows with exact labels from scene frames and fixed windows."""
+
+    def __init__(
+        self,
+        scenes: Sequence[SceneFrames],
+        fixed: Sequence[FixedWindows] = (),
+        *,
+        config: SamplerConfig | None = None,
+        cutouts: Sequence[Cutout] = (),
+        plates: Sequence[np.ndarray] = (),
+    ) -> None:
+        self.config = config or SamplerConfig()
+        self.scenes = list(scenes)
+        self.fixed = list(fixed)
+        self.cutouts = list(cutouts)
+        self.plates = list(plates) + [s.plate for s in self.scenes if s.plate is not None]
+        if not self.scenes and not self.fixed:
+            raise ConfigError("no training data: give at least one scene or dataset")
+        w = np.asarray(self.config.category_weights, np.float64)
+        self._cat_p = w / w.sum()
+
+    def __call__(self, rng: np.random.Generator) -> Sample:
+        cfg = self.config
+        n_sources = len(self.scenes) + len(self.fixed)
+        k = int(rng.integers(n_sources))
+        if k >= len(self.scenes):
+            return self._fixed_sample(self.fixed[k - len(self.scenes)], rng)
+        scene = self.scenes[k]
+        cat = CATEGORIES[int(rng.choice(3, p=self._cat_p))]
+        if cat == "empty" and self.plates and rng.random() < cfg.plate_empty_fraction:
+            plate = self.plates[int(rng.integers(len(self.plates)))]
+            image, targets, src = plate, (), "plate"
+        elif cat != "empty" and self.cutouts and self.plates and rng.random() < cfg.paste_fraction:
+            plate = self.plates[int(rng.integers(len(self.plates)))]
+            n = 1 + int(rng.geometric(0.4)) - 1
+            image, targets = paste_people(plate, self.cutouts, rng, min(n, 8))
+            src = "paste"
+        else:
+            i = int(rng.integers(len(scene.images)))
+            image, targets, src = scene.images[i], scene.targets[i], scene.name
+        win_img, label, got = self._window(image, targets, cat, rng)
+        return self._finish(win_img, label, got, src, rng)
+
+    # --- windows --------------------------------------------------------------------------
+    def _window_size(self, frame_wh: tuple[int, int], rng: np.random.Generator) -> tuple[int, int]:
+        lo, hi = self.config.window_scale_range if self.config.augment else (1.0, 1.0)
+        s = math.exp(rng.uniform(math.log(lo), math.log(hi))) if hi > lo else lo
+        ww = int(round(OUTPUT_SIZE[0] * s))
+        ww = min(ww, frame_wh[0], int(frame_wh[1] * 4 / 3))
+        wh = int(round(ww * 3 / 4))
+        return max(ww, 16), max(wh, 12)
+
+    def _window(
+        self, image: np.ndarray, targets: tuple[Target, ...], cat: str, rng: np.random.Generator, tries: int = 12
+    ) -> tuple[np.ndarray, np.ndarray, str]:
+        fw, fh = image.shape[1], image.shape[0]
+        ww, wh = self._window_size((fw, fh), rng)
+        cam = VirtualCamera((fw, fh), CameraConfig(window_size=(ww, wh), output_size=OUTPUT_SIZE))
+        best = None
+        for _ in range(tries):
+            cx, cy = self._propose_centre(targets, cat, (fw, fh), (ww, wh), rng)
+            pitch, yaw = cam.angles_for_centre(cx, cy)
+            win = cam.window(pitch, yaw)
+            truth = view_truth(targets, win)
+            got = _category(truth.count, truth.label.x, truth.label.y, self.config.small_max)
+            best = (pitch, yaw, truth, got)
+            if got == cat:
+                break
+        assert best is not None
+        pitch, yaw, truth, got = best
+        img = cam.render(image, pitch, yaw)
+        return img, np.array([truth.label.x, truth.label.y], np.float32), got
+
+    def _propose_centre(
+        self, targets: tuple[Target, ...], cat: str, frame_wh: tuple[int, int], win_wh: tuple[int, int],
+        rng: np.random.Generator,
+    ) -> tuple[float, float]:
+        fw, fh = frame_wh
+        ww, wh = win_wh
+        if cat == "empty" or not targets:
+            return float(rng.uniform(ww / 2, fw - ww / 2)), float(rng.uniform(wh / 2, fh - wh / 2))
+        t = targets[int(rng.integers(len(targets)))]
+        tx, ty = t.box.centre
+        if cat == "small":
+            dx, dy = rng.normal(0.0, 0.12, size=2)
+        else:
+            r = rng.uniform(0.35, 0.95, size=2) * rng.choice([-1.0, 1.0], size=2)
+            keep = rng.random()
+            dx, dy = (r[0], rng.uniform(-0.9, 0.9)) if keep < 0.5 else (rng.uniform(-0.9, 0.9), r[1])
+        # the target at offset (dx, dy) from the window centre -> the window centre is target - offset
+        return tx - dx * ww / 2, ty - dy * wh / 2
+
+    def _fixed_sample(self, fw: FixedWindows, rng: np.random.Generator) -> Sample:
+        i = int(rng.integers(len(fw.images)))
+        label = fw.labels[i].copy()
+        cat = _category(int(fw.visible[i]), float(label[0]), float(label[1]), self.config.small_max)
+        return self._finish(fw.images[i], label, cat, fw.name, rng)
+
+    def _finish(self, img: np.ndarray, label: np.ndarray, cat: str, src: str, rng: np.random.Generator) -> Sample:
+        cfg = self.config
+        if cfg.augment:
+            if rng.random() < cfg.hflip:
+                img = np.ascontiguousarray(img[:, ::-1])
+                label = label * np.array([-1.0, 1.0], np.float32)
+            img = photometric(img, rng, cfg.photometric)
+        return Sample(image=img, label=label.astype(np.float32), category=cat, source=src)
+
+
+def _category(count: int, x: float, y: float, small_max: float) -> str:
+    if count == 0:
+        return "empty"
+    return "small" if max(abs(x), abs(y)) < small_max else "large"
+
+
+# --------------------------------------------------------------------------------------------
+# building it from specs
+@dataclass
+class DataBundle:
+    """What :func:`build_sampler` loaded (for logging and the model card)."""
+
+    sampler: WindowSampler
+    scenes: list[SceneFrames]
+    fixed: list[FixedWindows]
+    cutouts: int
+    plates: int
+
+
+def build_sampler(
+    specs: Sequence[DataSpec],
+    *,
+    config: SamplerConfig | None = None,
+    copy_paste: bool = True,
+    extra_plates: Sequence[DataSpec] = (),
+) -> DataBundle:
+    """Load every spec; cut people from the real scenes for copy-paste; collect clean plates.
+
+    ``extra_plates`` are scenes used only for their clean plate (their people are never shown).
+    """
+    scenes, fixed = [], []
+    for s in specs:
+        if s.kind == "dataset":
+            fixed.append(load_dataset_dir(s))
+        else:
+            scenes.append(load_scene_frames(s))
+    plates = [load_scene_frames(s).plate for s in extra_plates]
+    cutouts: list[Cutout] = []
+    if copy_paste:
+        for sf in scenes:
+            if sf.name.startswith("synthetic"):
+                continue
+            cutouts += cut_people(sf)
+    log.info("copy-paste: %d people cut out; %d clean plates", len(cutouts), len(plates) + len(scenes))
+    sampler = WindowSampler(scenes, fixed, config=config, cutouts=cutouts, plates=[p for p in plates if p is not None])
+    return DataBundle(sampler=sampler, scenes=scenes, fixed=fixed, cutouts=len(cutouts), plates=len(sampler.plates))

@@ -1,0 +1,144 @@
+"""Still-image error of a predictor on held-out scenes (paper Table 2) and its output on empty windows.
+
+For every ``stride``-th frame of a scene, ``windows_per_frame`` camera windows (the SITL's 320x240
+camera) are placed uniformly at random inside the frame. Windows with a visible target (>50% of its
+box inside) go into the error table; windows that no annotated box touches at all are *empty*
+windows, where the ideal output is (0, 0). The scene's clean plate (temporal median: the people
+removed, the paper's ablation) gives more empty windows.
+"""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from sitl.camera import CameraConfig, VirtualCamera
+from sitl.groundtruth import view_truth
+from sitl.metrics import StillImageError
+from uav_tracker.errors import ConfigError
+from uav_tracker.model.predictor import Predictor
+from uav_tracker.training.data import DataSpec, load_scene_frames
+from uav_tracker.types import Displacement
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True, kw_only=True)
+class EvalConfig:
+    """How many windows to draw and where."""
+
+    windows_per_frame: int = 4
+    stride: int = 2
+    seed: int = 123
+    plate_windows: int = 100
+    window_size: tuple[int, int] = (320, 240)
+    sign_min_abs: float = 0.2
+    """Steering-direction accuracy counts components whose true |label| is at least this."""
+
+    def __post_init__(self) -> None:
+        if self.windows_per_frame <= 0 or self.stride <= 0 or self.plate_windows < 0:
+            raise ConfigError("windows_per_frame and stride must be positive, plate_windows >= 0")
+
+
+@dataclass(frozen=True, kw_only=True)
+class EvalResult:
+    """Table 2 row of one scene plus empty-window outputs."""
+
+    scene: str
+    n: int
+    mean_x: float
+    mean_y: float
+    max_x: float
+    max_y: float
+    direction_accuracy: float
+    """Share of components with true |label| >= 0.2 whose predicted sign is right."""
+    empty_n: int
+    empty_max_abs: float
+    empty_mean_abs: float
+    plate_n: int
+    plate_max_abs: float
+    plate_mean_abs: float
+
+    def as_dict(self) -> dict[str, float | int | str]:
+        return asdict(self)
+
+
+def _windows(frame: np.ndarray, targets: tuple, rng: np.random.Generator, cfg: EvalConfig, cam: VirtualCamera):
+    lim = cam.limits()
+    for _ in range(cfg.windows_per_frame):
+        pitch = float(rng.uniform(lim.pitch_min_deg, lim.pitch_max_deg))
+        yaw = float(rng.uniform(lim.yaw_min_deg, lim.yaw_max_deg))
+        win = cam.window(pitch, yaw)
+        yield cam.render(frame, pitch, yaw), view_truth(targets, win), any(
+            t.box.intersection_area(win) > 0 for t in targets
+        )
+
+
+def evaluate(predictor: Predictor, spec: DataSpec, cfg: EvalConfig | None = None) -> EvalResult:
+    """Evaluate ``predictor`` on the scene ``spec`` (a MOT folder with a range, or synthetic)."""
+    cfg = cfg or EvalConfig()
+    sf = load_scene_frames(spec)
+    rng = np.random.default_rng(cfg.seed)
+    cam = VirtualCamera(sf.size, CameraConfig(window_size=cfg.window_size))
+    imgs, labels, empties = [], [], []
+    for i in range(0, len(sf.images), cfg.stride):
+        for img, truth, touched in _windows(sf.images[i], sf.targets[i], rng, cfg, cam):
+            if truth.count > 0:
+                imgs.append(img)
+                labels.append((truth.label.x, truth.label.y))
+            elif not touched:
+                empties.append(img)
+    plate_imgs = []
+    if sf.plate is not None and cfg.plate_windows:
+        lim = cam.limits()
+        for _ in range(cfg.plate_windows):
+            pitch = float(rng.uniform(lim.pitch_min_deg, lim.pitch_max_deg))
+            yaw = float(rng.uniform(lim.yaw_min_deg, lim.yaw_max_deg))
+            plate_imgs.append(cam.render(sf.plate, pitch, yaw))
+
+    def run(images: list[np.ndarray]) -> np.ndarray:
+        if not images:
+            return np.zeros((0, 2), np.float32)
+        return np.concatenate([predictor.predict_batch(images[k : k + 64]) for k in range(0, len(images), 64)])
+
+    pred = run(imgs)
+    lab = np.asarray(labels, np.float32).reshape(-1, 2)
+    err = StillImageError()
+    for p, t in zip(pred, lab):
+        err.update(Displacement(float(p[0]), float(p[1])), Displacement(float(t[0]), float(t[1])))
+    table = err.result()
+    big = np.abs(lab) >= cfg.sign_min_abs
+    direction = float((np.sign(pred[big]) == np.sign(lab[big])).mean()) if big.any() else float("nan")
+    pe, pp = run(empties), run(plate_imgs)
+
+    def stats(p: np.ndarray) -> tuple[float, float]:
+        if len(p) == 0:
+            return float("nan"), float("nan")
+        a = np.abs(p)
+        return float(a.max()), float(a.mean())
+
+    e_max, e_mean = stats(pe)
+    p_max, p_mean = stats(pp)
+    res = EvalResult(
+        scene=spec.name, n=int(table["n"]), mean_x=float(table["mean_x"]), mean_y=float(table["mean_y"]),
+        max_x=float(table["max_x"]), max_y=float(table["max_y"]), direction_accuracy=direction,
+        empty_n=len(pe), empty_max_abs=e_max, empty_mean_abs=e_mean,
+        plate_n=len(pp), plate_max_abs=p_max, plate_mean_abs=p_mean,
+    )
+    log.info("%s", res)
+    return res
+
+
+def format_table(results: list[EvalResult]) -> str:
+    """Paper Table 2 layout (mean / max error per component), plus the empty-window columns."""
+    head = (f"{'scene':<28} {'n':>5} {'mean x':>7} {'mean y':>7} {'max x':>7} {'max y':>7} {'dir %':>6} "
+            f"{'empty n':>7} {'empty max|o|':>12} {'plate max|o|':>12}")
+    lines = [head, "-" * len(head)]
+    for r in results:
+        lines.append(
+            f"{r.scene:<28} {r.n:>5} {r.mean_x:>7.3f} {r.mean_y:>7.3f} {r.max_x:>7.3f} {r.max_y:>7.3f} "
+            f"{100 * r.direction_accuracy:>6.1f} {r.empty_n:>7} {r.empty_max_abs:>12.3f} {r.plate_max_abs:>12.3f}"
+        )
+    return "\n".join(lines)
