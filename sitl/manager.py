@@ -27,7 +27,8 @@ The rules come from the public sources (see docs/mavlink-gimbal-v2.md in the sha
 
 ``ardupilot`` (libraries/AP_Mount, AP_Mount.cpp / AP_Mount_Backend.cpp):
   * 287, 282, 1000 and 205 are accepted from anyone; 1001 is optional, only stored and reported in
-    281 (-2 = the caller, -3 = release if the caller is in control, p1/p2 outside -3..255 -> FAILED).
+    281 (-2 = the caller, -3 = release if the caller is in control, p1/p2 outside -3..255 -> FAILED);
+    p3/p4 are ignored and the secondary controller is always reported as 0 (send_gimbal_manager_status).
   * ``gimbal_device_id``: 0 = the primary mount, 1 = the first mount; anything else addresses a
     mount that does not exist: commands get FAILED, messages are ignored. AP reports instance+1 = 1
     in 280/281/283/285, all from the autopilot (compid 1).
@@ -56,6 +57,7 @@ A REQUEST_MESSAGE / SET_MESSAGE_INTERVAL for a message we cannot send gets DENIE
 from __future__ import annotations
 
 import math
+import re
 from collections import Counter
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -121,8 +123,14 @@ CAP_HAS_YAW_AXIS = 256
 CAP_HAS_YAW_FOLLOW = 512
 CAP_HAS_YAW_LOCK = 1024
 DEVICE_CAPS = (
-    CAP_HAS_RETRACT | CAP_HAS_NEUTRAL | CAP_HAS_PITCH_AXIS | CAP_HAS_PITCH_FOLLOW | CAP_HAS_PITCH_LOCK
-    | CAP_HAS_YAW_AXIS | CAP_HAS_YAW_FOLLOW | CAP_HAS_YAW_LOCK
+    CAP_HAS_RETRACT
+    | CAP_HAS_NEUTRAL
+    | CAP_HAS_PITCH_AXIS
+    | CAP_HAS_PITCH_FOLLOW
+    | CAP_HAS_PITCH_LOCK
+    | CAP_HAS_YAW_AXIS
+    | CAP_HAS_YAW_FOLLOW
+    | CAP_HAS_YAW_LOCK
 )
 """GIMBAL_DEVICE_CAP_FLAGS and GIMBAL_MANAGER_CAP_FLAGS share these low bits (common.xml)."""
 
@@ -280,7 +288,6 @@ class GimbalManager:
         self.sysid = config.system_id
         self.limits = config.limits
         self.primary: tuple[int, int] = (0, 0)
-        self.secondary: tuple[int, int] = (0, 0)
         self.yaw_lock = False
         self.mount_mode = MOUNT_MAVLINK_TARGETING
         self.dropped: Counter[str] = Counter()
@@ -377,7 +384,7 @@ class GimbalManager:
 
     def manager_status(self, time_boot_ms: int) -> Outgoing:
         """GIMBAL_MANAGER_STATUS (281) with the control owners."""
-        secondary = (0, 0) if self.flavour == "px4" else self.secondary
+        secondary = (0, 0)  # neither PX4 nor ArduPilot implements secondary control
         return Outgoing(
             "GIMBAL_MANAGER_STATUS",
             {
@@ -527,7 +534,8 @@ class GimbalManager:
         except (TypeError, ValueError, OverflowError, KeyError) as e:  # malformed fields
             r.dropped = f"malformed {msg.msg_type}: {e}"
         if r.dropped:
-            self.dropped[r.dropped.split(":")[0]] += 1
+            # Count by kind, not by value (a fuzzer must not grow the counter without bound).
+            self.dropped[re.sub(r"(target |gimbal_device_id )\S+", r"\1N", r.dropped.split(":")[0])] += 1
         return r
 
     def _addressed(self, fields: Mapping[str, Any], components: tuple[int, ...]) -> bool:
@@ -573,7 +581,10 @@ class GimbalManager:
                 what += f" (message {int(cmd.p[0])})"
                 level = "debug"
             r.events.append(
-                (level, f"{what} to {target_comp} from {msg.src_system}/{msg.src_component}: {MAV_RESULT_NAMES[result]}")
+                (
+                    level,
+                    f"{what} to {target_comp} from {msg.src_system}/{msg.src_component}: {MAV_RESULT_NAMES[result]}",
+                )
             )
 
     def _cannot_send(self) -> int:
@@ -587,7 +598,11 @@ class GimbalManager:
             return MAV_RESULT_FAILED
         msg_id = int(cmd.p[0])
         if cmd.command == CMD_SET_MESSAGE_INTERVAL:
-            return self._set_interval(msg_id, cmd.p[1]) if msg_id == MSG_GIMBAL_DEVICE_ATTITUDE_STATUS else MAV_RESULT_DENIED
+            return (
+                self._set_interval(msg_id, cmd.p[1])
+                if msg_id == MSG_GIMBAL_DEVICE_ATTITUDE_STATUS
+                else MAV_RESULT_DENIED
+            )
         if msg_id == MSG_GIMBAL_DEVICE_INFORMATION:
             r.replies.append(self.device_information(now_ms))
         elif msg_id == MSG_GIMBAL_DEVICE_ATTITUDE_STATUS:
@@ -667,13 +682,16 @@ class GimbalManager:
     def _set_primary(self, new: tuple[int, int], msg: Incoming, r: Reaction) -> None:
         if new != self.primary:
             r.events.append(
-                ("info", f"gimbal primary control {self.primary[0]}/{self.primary[1]} -> {new[0]}/{new[1]}"
-                 f" (by {msg.src_system}/{msg.src_component})")
+                (
+                    "info",
+                    f"gimbal primary control {self.primary[0]}/{self.primary[1]} -> {new[0]}/{new[1]}"
+                    f" (by {msg.src_system}/{msg.src_component})",
+                )
             )
             self.primary = new
 
     def _configure(self, cmd: _Command, msg: Incoming, r: Reaction) -> int:
-        p1, p2, p3, p4 = cmd.p[0], cmd.p[1], cmd.p[2], cmd.p[3]
+        p1, p2 = cmd.p[0], cmd.p[1]  # both flavours ignore p3/p4 (secondary control)
         sender = (msg.src_system, msg.src_component)
         if not (_finite(p1) and _finite(p2)):
             return MAV_RESULT_FAILED
@@ -692,8 +710,6 @@ class GimbalManager:
                     self._set_primary((0, 0), msg, r)
             else:
                 self._set_primary((int(p1), max(int(p2), 0)), msg, r)
-            if _finite(p3) and _finite(p4) and 0 <= p3 <= 255 and 0 <= p4 <= 255:
-                self.secondary = (int(p3), int(p4))
             return MAV_RESULT_ACCEPTED
         # px4: p1/p2 only.
         s, c = int(p1), int(p2)
@@ -726,8 +742,11 @@ class GimbalManager:
         if self.flavour == "px4" and not self._is_primary(msg):
             r.dropped = "1000 from non-primary"
             r.events.append(
-                ("warning", f"DENIED 1000 from {msg.src_system}/{msg.src_component}: not in primary control "
-                 f"(primary is {self.primary[0]}/{self.primary[1]}; send 1001 first)")
+                (
+                    "warning",
+                    f"DENIED 1000 from {msg.src_system}/{msg.src_component}: not in primary control "
+                    f"(primary is {self.primary[0]}/{self.primary[1]}; send 1001 first)",
+                )
             )
             return MAV_RESULT_DENIED
         if flags & (FLAG_RETRACT | FLAG_NEUTRAL):
@@ -760,7 +779,11 @@ class GimbalManager:
     def _angles(self, pitch: float | None, yaw: float | None) -> AngleSetpoint:
         """Angle setpoint clamped to the limits; None/non-finite axes keep their target."""
         lim = self.limits
-        p = min(max(pitch, lim.pitch_min_deg), lim.pitch_max_deg) if pitch is not None and not math.isnan(pitch) else None
+        p = (
+            min(max(pitch, lim.pitch_min_deg), lim.pitch_max_deg)
+            if pitch is not None and not math.isnan(pitch)
+            else None
+        )
         y = None
         if yaw is not None and not math.isnan(yaw):
             if self.flavour == "ardupilot" and yaw > 180.0:

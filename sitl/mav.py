@@ -13,20 +13,21 @@ import os
 
 os.environ.setdefault("MAVLINK20", "1")
 
-import logging  # noqa: E402
-import select  # noqa: E402
-import socket  # noqa: E402
-import threading  # noqa: E402
-import time  # noqa: E402
-from collections.abc import Callable  # noqa: E402
-from dataclasses import dataclass  # noqa: E402
-from typing import Any  # noqa: E402
+import contextlib
+import logging
+import select
+import socket
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
 
-from pymavlink import mavutil  # noqa: E402
+from pymavlink import mavutil
 
-from sitl.manager import Incoming, Outgoing  # noqa: E402
-from uav_tracker.errors import LinkError  # noqa: E402
-from uav_tracker.recording import NullRecorder, Recorder  # noqa: E402
+from sitl.manager import Incoming, Outgoing
+from uav_tracker.errors import LinkError
+from uav_tracker.recording import NullRecorder, Recorder
 
 log = logging.getLogger(__name__)
 
@@ -45,7 +46,7 @@ class LinkStats:
 
 
 def check_url(url: str) -> tuple[str, str, int]:
-    """Split and validate ``scheme:host:port``; ConfigError-like LinkError naming the URL."""
+    """Split and validate ``scheme:host:port``; LinkError naming the URL when it is not one."""
     parts = url.split(":")
     if len(parts) != 3 or parts[0] not in URL_SCHEMES:
         raise LinkError(f"MAVLink URL {url!r}: expected one of {', '.join(s + ':HOST:PORT' for s in URL_SCHEMES)}")
@@ -103,10 +104,8 @@ class MavEndpoint:
         self._conn.mav.robust_parsing = True
         port = getattr(self._conn, "port", None)
         if isinstance(port, socket.socket) and port.type == socket.SOCK_DGRAM:
-            try:
+            with contextlib.suppress(OSError):
                 port.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RECV_BUFFER_BYTES)
-            except OSError:
-                pass
         self._stop.clear()
         self._thread = threading.Thread(target=self._reader, name="sitl-mavlink-reader", daemon=True)
         self._thread.start()
@@ -118,10 +117,8 @@ class MavEndpoint:
             self._thread.join(timeout=2.0)
             self._thread = None
         if self._conn is not None:
-            try:
+            with contextlib.suppress(OSError):
                 self._conn.close()
-            except OSError:
-                pass
             self._conn = None
 
     @property
@@ -158,7 +155,9 @@ class MavEndpoint:
             log.error("cannot send %s: %s", out.msg_type, e)
             return
         if self._record:
-            self._recorder.record_mavlink(time.monotonic_ns(), "out", out.msg_type, dict(out.fields), bytes(msg.get_msgbuf()))
+            self._recorder.record_mavlink(
+                time.monotonic_ns(), "out", out.msg_type, dict(out.fields), bytes(msg.get_msgbuf())
+            )
 
     # --- receiving ----------------------------------------------------------------------
     def _reader(self) -> None:
@@ -198,7 +197,9 @@ class MavEndpoint:
                 self.stats.parse_errors += 1
                 if self.stats.parse_errors <= 10 or self.stats.parse_errors % 100 == 0:
                     log.warning(
-                        "MAVLink bad data on %s (%d so far): %s", self.url, self.stats.parse_errors,
+                        "MAVLink bad data on %s (%d so far): %s",
+                        self.url,
+                        self.stats.parse_errors,
                         getattr(msg, "reason", "?"),
                     )
                 continue

@@ -161,7 +161,9 @@ class SitlVehicle:
         self._finished = threading.Event()
         self._feed = LockstepFeed() if cfg.lockstep else None
         self._video: MjpegStreamer | None = None
-        self._mav = MavEndpoint(cfg.mavlink_url, system_id=cfg.system_id, on_message=self._on_message, recorder=self.recorder)
+        self._mav = MavEndpoint(
+            cfg.mavlink_url, system_id=cfg.system_id, on_message=self._on_message, recorder=self.recorder
+        )
         self._threads: list[threading.Thread] = []
         self._started = False
 
@@ -179,7 +181,9 @@ class SitlVehicle:
         self._mav.open()
         self._t0 = time.monotonic()
         self.recorder.record_run_info(self._run_info())
-        self.recorder.record_event(time.monotonic_ns(), "info", f"SITL started: {self.cfg.flavour} on {self.cfg.mavlink_url}")
+        self.recorder.record_event(
+            time.monotonic_ns(), "info", f"SITL started: {self.cfg.flavour} on {self.cfg.mavlink_url}"
+        )
         for target, name in ((self._schedule_loop, "sitl-streams"), (self._frame_loop, "sitl-frames")):
             t = threading.Thread(target=target, name=name, daemon=True)
             t.start()
@@ -294,7 +298,7 @@ class SitlVehicle:
             self._mav.send(status)
         t_ns = time.monotonic_ns()
         for level, text in reaction.events:
-            getattr(log, level if level != "warning" else "warning")(text)
+            getattr(log, level)(text)
             self.recorder.record_event(t_ns, level, text)
         if reaction.dropped:
             log.debug("dropped %s from %d/%d: %s", msg.msg_type, msg.src_system, msg.src_component, reaction.dropped)
@@ -356,7 +360,9 @@ class SitlVehicle:
                 self._feed.end()
             self._finished.set()
             self.recorder.record_event(
-                time.monotonic_ns(), "info", f"SITL finished after {self.frames_delivered} frames: {self.result().as_dict()}"
+                time.monotonic_ns(),
+                "info",
+                f"SITL finished after {self.frames_delivered} frames: {self.result().as_dict()}",
             )
 
     def _deliver(self, k: int, t_ms: int) -> None:

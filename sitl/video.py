@@ -67,7 +67,7 @@ class MjpegStreamer:
         streamer = self
 
         class Handler(http.server.BaseHTTPRequestHandler):
-            def do_GET(self) -> None:  # noqa: N802 - http.server API
+            def do_GET(self) -> None:
                 if self.path.split("?")[0] != streamer.path:
                     self.send_error(404, "no such stream")
                     return
@@ -95,7 +95,7 @@ class MjpegStreamer:
         try:
             while True:
                 with self._cond:
-                    self._cond.wait_for(lambda: self._seq != last or self._closed, timeout=1.0)
+                    self._cond.wait_for(lambda last=last: self._seq != last or self._closed, timeout=1.0)
                     if self._closed:
                         return
                     if self._seq == last or self._jpeg is None:

@@ -160,7 +160,8 @@ def run_replay(
         ),
         recorder,
     )
-    sitl = SitlVehicle(scene, sitl_config, recorder=_SitlSideRecorder(recorder))
+    sitl_recorder = recorder if type(recorder) is NullRecorder else _SitlSideRecorder(recorder)
+    sitl = SitlVehicle(scene, sitl_config, recorder=sitl_recorder)
     recorder.record_run_info(
         {
             "command": "replay",
@@ -175,8 +176,9 @@ def run_replay(
             "fov_v_deg": config.camera.fov.v_deg,
         }
     )
-    sitl.start()
+    link.open()  # bind our udpin socket before the SITL's first heartbeat
     try:
+        sitl.start()
         link.connect(timeout_s=config.connect_timeout_s)
         feed = sitl.lockstep_feed()
         feed.open()

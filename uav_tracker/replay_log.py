@@ -98,21 +98,22 @@ def replay_log(config: ReplayLogConfig) -> ReplayLogResult:
         extra = f"; {reader.problems[0]}" if reader.problems else ""
         raise LogError(f"{reader.path}: no camera frames ({topics.CAMERA_IMAGE}) to replay{extra}")
     notes = list(reader.problems)
-    info = data[topics.RUN_INFO][0].decode() if data.get(topics.RUN_INFO) else {}
-    every_nth = int((info.get("recorder") or {}).get("every_nth_frame", 1) or 1)
+    info = topics.merge_run_info([m.decode() for m in data.get(topics.RUN_INFO, [])])
+    every_nth = int(topics.find_value(info, "every_nth_frame") or 1)
 
     model_path = config.model_path
-    if model_path is None and isinstance(info.get("model_path"), str) and Path(info["model_path"]).is_file():
-        model_path = Path(info["model_path"])
+    recorded_model = topics.find_value(info, "model_path")
+    if model_path is None and isinstance(recorded_model, str) and Path(recorded_model).is_file():
+        model_path = Path(recorded_model)
     predictor = load_predictor(model_path, backend=config.backend)
     used_path = str(getattr(predictor, "path", model_path or "default"))
 
-    fov_h = info.get("fov_h_deg")
+    fov_h = topics.find_value(info, "fov_h_deg")
     fov_h = float(fov_h) if isinstance(fov_h, int | float) else FieldOfView().h_deg
-    fov_v = info.get("fov_v_deg")
+    fov_v = topics.find_value(info, "fov_v_deg")
     if not isinstance(fov_v, int | float):
-        w, h = info.get("image_width"), info.get("image_height")
-        fov_v = vertical_fov_deg(fov_h, (w, h)) if isinstance(w, int) and isinstance(h, int) else FieldOfView().v_deg
+        size = topics.size_value(info, "image_width", "image_height", "output_size")
+        fov_v = vertical_fov_deg(fov_h, size) if size is not None else FieldOfView().v_deg
     fov = FieldOfView(h_deg=fov_h, v_deg=float(fov_v))
 
     # Frame index of each image: from the annotation's metadata (same timestamp), else the next step.
@@ -128,34 +129,49 @@ def replay_log(config: ReplayLogConfig) -> ReplayLogResult:
                         for m in data.get(topics.CONTROLLER_STEP, []))
     if not steps:
         notes.append(f"no {topics.CONTROLLER_STEP} in the log: nothing to compare with")
-    if every_nth > 1:
-        notes.append(f"frames were recorded every {every_nth}th: the replayed WMA runs over those only; "
-                     "compare raw outputs first")
 
-    wma = WeightedMovingAverage(k=config.wma_k)
-    raw_dx, raw_dy, wma_dx, wma_dy, pitch_d, yaw_d = [], [], [], [], [], []
-    agree_p = agree_y = 0
-    replayed = bad = 0
+    # Pair every image with its frame index: the annotation's metadata (same timestamp), else the
+    # first step logged after the image.
+    image_by_index: dict[int, Any] = {}
+    unpaired: list[Any] = []
     j = 0
     for m in images:
-        img = cv2.imdecode(np.frombuffer(m.decode().get("data", b""), dtype=np.uint8), cv2.IMREAD_COLOR)
-        if img is None:
-            bad += 1
-            continue
-        raw = predictor.predict(img)
-        smooth = wma.apply(raw)
-        pitch, yaw = displacement_to_angles_deg(smooth, fov)
-        replayed += 1
         idx = index_by_time.get(m.log_time_ns)
         if idx is None:
             while j < len(step_times) and step_times[j][0] < m.log_time_ns:
                 j += 1
             if j < len(step_times) and step_times[j][0] - m.log_time_ns < 1_000_000_000:
                 idx = step_times[j][1]
-        rec = steps.get(idx) if idx is not None else None
-        if rec is None:
-            continue
+        if idx is None or idx in image_by_index:
+            unpaired.append(m)
+        else:
+            image_by_index[idx] = m
+
+    wma = WeightedMovingAverage(k=config.wma_k)
+    raw_dx, raw_dy, wma_dx, wma_dy, pitch_d, yaw_d = [], [], [], [], [], []
+    agree_p = agree_y = 0
+    replayed = bad = filled = 0
+
+    def predict(m: Any) -> Displacement | None:
+        img = cv2.imdecode(np.frombuffer(m.decode().get("data", b""), dtype=np.uint8), cv2.IMREAD_COLOR)
+        return None if img is None else predictor.predict(img)
+
+    # Walk the recorded steps in frame order. A frame without a recorded image keeps the WMA's
+    # history right with the recorded raw output, so the smoothed values stay comparable.
+    for idx in sorted(steps):
+        rec = steps[idx]
         rx, ry = float(rec.get("raw_x", 0.0)), float(rec.get("raw_y", 0.0))
+        m = image_by_index.get(idx)
+        raw = predict(m) if m is not None else None
+        if m is not None and raw is None:
+            bad += 1
+        if raw is None:
+            wma.apply(Displacement(rx, ry))
+            filled += 1
+            continue
+        replayed += 1
+        smooth = wma.apply(raw)
+        pitch, yaw = displacement_to_angles_deg(smooth, fov)
         wx, wy = float(rec.get("wma_x", 0.0)), float(rec.get("wma_y", 0.0))
         rp, ryaw = displacement_to_angles_deg(Displacement(wx, wy), fov)
         raw_dx.append(abs(raw.x - rx))
@@ -166,6 +182,14 @@ def replay_log(config: ReplayLogConfig) -> ReplayLogResult:
         yaw_d.append(abs(yaw - ryaw))
         agree_p += _agree(pitch, rp, config.sign_deadband_deg)
         agree_y += _agree(yaw, ryaw, config.sign_deadband_deg)
+    for m in unpaired if steps else images:  # images with no step to compare with: predict only
+        if predict(m) is None:
+            bad += 1
+        else:
+            replayed += 1
+    if steps and filled and image_by_index:
+        notes.append(f"{filled} recorded steps have no image (1 frame in {every_nth} recorded): their recorded raw "
+                     "outputs fill the WMA history")
     if bad:
         notes.append(f"{bad} undecodable frames skipped")
     n = len(raw_dx)
@@ -173,7 +197,8 @@ def replay_log(config: ReplayLogConfig) -> ReplayLogResult:
         notes.append("no replayed frame could be matched to a recorded step")
     result = ReplayLogResult(
         path=str(reader.path), model_path=used_path, model_hash=getattr(predictor, "model_hash", ""),
-        recorded_model_hash=info.get("model_hash") if isinstance(info.get("model_hash"), str) else None,
+        recorded_model_hash=recorded_hash if isinstance(recorded_hash := topics.find_value(info, "model_hash"), str)
+        else None,
         frames_replayed=replayed, frames_compared=n, every_nth_frame=every_nth,
         raw_diff={f"{k}_{axis}": v for axis, d in (("x", raw_dx), ("y", raw_dy)) for k, v in _stats(d).items()},
         wma_diff={f"{k}_{axis}": v for axis, d in (("x", wma_dx), ("y", wma_dy)) for k, v in _stats(d).items()},

@@ -45,8 +45,12 @@ class FakeGimbalLink(GimbalLink):
         if self._state is not LinkState.READY:
             return None
         pitch, yaw = self._limits.clamp(command.pitch_deg, command.yaw_deg)
-        sent = MotionCommand(pitch_deg=pitch, yaw_deg=yaw,
-                             pitch_rate_deg_s=command.pitch_rate_deg_s, yaw_rate_deg_s=command.yaw_rate_deg_s)
+        sent = MotionCommand(
+            pitch_deg=pitch,
+            yaw_deg=yaw,
+            pitch_rate_deg_s=command.pitch_rate_deg_s,
+            yaw_rate_deg_s=command.yaw_rate_deg_s,
+        )
         self.sent.append(sent)
         self._attitude = GimbalAttitude(pitch_deg=pitch, yaw_deg=yaw, time_boot_ms=self._attitude.time_boot_ms + 33)
         return sent

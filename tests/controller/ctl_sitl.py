@@ -11,10 +11,10 @@ import time
 import numpy as np
 
 os.environ.setdefault("MAVLINK20", "1")
-from pymavlink import mavutil  # noqa: E402
+from pymavlink import mavutil
 
-from sitl.scene import Box, Scene, Target  # noqa: E402
-from uav_tracker.recording import NullRecorder  # noqa: E402
+from sitl.scene import Box, Scene, Target
+from uav_tracker.recording import NullRecorder
 
 
 class WalkerScene(Scene):
@@ -100,7 +100,10 @@ class UdpRelay:
         self.forwarded_to_sitl_while_cut = 0
         self._sitl_addr = None
         self._stop = threading.Event()
-        self._threads = [threading.Thread(target=self._up, daemon=True), threading.Thread(target=self._down, daemon=True)]
+        self._threads = [
+            threading.Thread(target=self._up, daemon=True),
+            threading.Thread(target=self._down, daemon=True),
+        ]
         for s in (self.sock, self.out):
             s.settimeout(0.1)
         for t in self._threads:
@@ -137,9 +140,20 @@ class UdpRelay:
 class RefusingPx4:
     """A fake PX4 autopilot that answers discovery but refuses DO_GIMBAL_MANAGER_CONFIGURE."""
 
-    def __init__(self, link_port: int, result: int = mavutil.mavlink.MAV_RESULT_DENIED,
-                 reason: str = "gimbal: RC has exclusive control") -> None:
+    def __init__(
+        self,
+        link_port: int,
+        result: int = mavutil.mavlink.MAV_RESULT_DENIED,
+        reason: str = "gimbal: RC has exclusive control",
+        signing_key: bytes | None = None,
+        ignore_first_configures: int = 0,
+    ) -> None:
+        self.ignore_first_configures = ignore_first_configures
+        self.configure_confirmations: list[int] = []
         self.conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{link_port}", source_system=1, source_component=1)
+        if signing_key is not None:
+            self.conn.setup_signing(signing_key, sign_outgoing=True)
+        self.signed_in = 0
         self.result = result
         self.reason = reason
         self.mount_controls = 0
@@ -160,13 +174,19 @@ class RefusingPx4:
             msg = self.conn.recv_match(blocking=True, timeout=0.1)
             if msg is None or msg.get_type() != "COMMAND_LONG":
                 continue
+            if msg.get_signed():
+                self.signed_in += 1
             cmd = msg.command
             src = (msg.get_srcSystem(), msg.get_srcComponent())
             if cmd == m.MAV_CMD_REQUEST_MESSAGE and int(msg.param1) == 280:
                 self._ack(cmd, m.MAV_RESULT_ACCEPTED, src)
                 self.conn.mav.gimbal_manager_information_send(
-                    int(time.monotonic() * 1000) & 0xFFFFFFFF, 0x7E3, 154, 0, 0, -1.5, 1.5, -3.0, 3.0)
+                    int(time.monotonic() * 1000) & 0xFFFFFFFF, 0x7E3, 154, 0, 0, -1.5, 1.5, -3.0, 3.0
+                )
             elif cmd == m.MAV_CMD_DO_GIMBAL_MANAGER_CONFIGURE:
+                self.configure_confirmations.append(msg.confirmation)
+                if len(self.configure_confirmations) <= self.ignore_first_configures:
+                    continue  # lost on the radio: no ack
                 self.conn.mav.statustext_send(m.MAV_SEVERITY_WARNING, self.reason.encode())
                 self._ack(cmd, self.result, src)
             elif cmd == m.MAV_CMD_DO_MOUNT_CONTROL:

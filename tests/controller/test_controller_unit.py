@@ -4,8 +4,8 @@ import math
 
 import numpy as np
 import pytest
-
 from ctl_fakes import FakeGimbalLink, ListSource, ScriptedSteering, bgr_frame
+
 from uav_tracker.controller import Controller, ControllerConfig
 from uav_tracker.errors import ConfigError, FrameError, ModelError
 from uav_tracker.geometry import FieldOfView
@@ -25,14 +25,14 @@ def make(steering, frames=5, link=None, **cfg):
 
 
 def test_target_right_of_centre_increases_yaw():
-    ctl, link = make(ScriptedSteering([Displacement(0.5, 0.0)]), wma_k=1)
+    ctl, _link = make(ScriptedSteering([Displacement(0.5, 0.0)]), wma_k=1)
     rec = ctl.step(bgr_frame(0))
     assert rec.commanded_yaw_deg == pytest.approx(0.5 * 60 / 2)  # Eq. 1: out_x * FoV_h / 2
     assert rec.commanded_pitch_deg == pytest.approx(0.0)
 
 
 def test_target_below_centre_decreases_pitch():
-    ctl, link = make(ScriptedSteering([Displacement(0.0, 0.5)]), wma_k=1)
+    ctl, _link = make(ScriptedSteering([Displacement(0.0, 0.5)]), wma_k=1)
     rec = ctl.step(bgr_frame(0))
     assert rec.commanded_pitch_deg == pytest.approx(-0.5 * 40 / 2)
     assert rec.commanded_yaw_deg == pytest.approx(0.0)
@@ -40,7 +40,7 @@ def test_target_below_centre_decreases_pitch():
 
 def test_oracle_steering_signs_from_true_labels():
     truth = {0: Displacement(-0.4, -0.2)}  # target up-left
-    ctl, link = make(OracleSteering(lambda k: truth[k]), wma_k=1)
+    ctl, _link = make(OracleSteering(lambda k: truth[k]), wma_k=1)
     rec = ctl.step(bgr_frame(0))
     assert rec.commanded_yaw_deg < 0 and rec.commanded_pitch_deg > 0
 
@@ -58,7 +58,9 @@ def test_exact_angles_use_atan():
     rec = ctl.step(bgr_frame(0))
     assert rec.commanded_yaw_deg == pytest.approx(30.0)  # atan(1 * tan(30 deg)) = 30 deg at the edge
     ctl2, _ = make(ScriptedSteering([Displacement(0.5, 0.0)]), wma_k=1, exact_angles=True)
-    assert ctl2.step(bgr_frame(0)).commanded_yaw_deg == pytest.approx(math.degrees(math.atan(0.5 * math.tan(math.radians(30)))))
+    assert ctl2.step(bgr_frame(0)).commanded_yaw_deg == pytest.approx(
+        math.degrees(math.atan(0.5 * math.tan(math.radians(30))))
+    )
 
 
 def test_setpoints_clamped_to_the_link_limits():
@@ -72,15 +74,16 @@ def test_setpoints_clamped_to_the_link_limits():
 
 def test_wma_smooths_the_commanded_motion():
     # a single spike is reduced to 3/6 of itself by the WMA (newest weight 3/6 after two zeros)
-    ctl, link = make(ScriptedSteering([Displacement(0, 0), Displacement(0, 0), Displacement(0.6, 0)]))
+    ctl, _link = make(ScriptedSteering([Displacement(0, 0), Displacement(0, 0), Displacement(0.6, 0)]))
     records = [ctl.step(bgr_frame(i)) for i in range(3)]
     assert records[2].raw_x == pytest.approx(0.6)
     assert records[2].smoothed_x == pytest.approx(0.3)
 
 
 def test_nan_output_holds_last_setpoint_and_keeps_running():
-    steering = ScriptedSteering([Displacement(0.5, 0.0), Displacement(math.nan, 0.0), ModelError("NaN output"),
-                                 Displacement(0.0, 0.0)])
+    steering = ScriptedSteering(
+        [Displacement(0.5, 0.0), Displacement(math.nan, 0.0), ModelError("NaN output"), Displacement(0.0, 0.0)]
+    )
     ctl, link = make(steering, wma_k=1, frames=4)
     stats = ctl.run()
     assert stats.frames == 4 and stats.holds == 2
@@ -110,7 +113,7 @@ def test_malformed_frames_are_skipped_and_counted():
 
 
 def test_frame_error_from_the_model_is_a_skip():
-    ctl, link = make(ScriptedSteering([FrameError("bad frame"), Displacement(0.0, 0.0)]), frames=3)
+    ctl, _link = make(ScriptedSteering([FrameError("bad frame"), Displacement(0.0, 0.0)]), frames=3)
     stats = ctl.run()
     assert stats.frames_skipped == 1 and stats.frames == 3
 

@@ -50,8 +50,9 @@ def test_pipeline_composes_in_order_and_resets_all():
     assert p.apply(Displacement(0.4, 0.0)).x == pytest.approx(0.8)
 
 
-@pytest.mark.parametrize("bad", [lambda: WeightedMovingAverage(0), lambda: Gain(-1), lambda: Gain(math.nan),
-                                 lambda: DeadBand(1.5)])
+@pytest.mark.parametrize(
+    "bad", [lambda: WeightedMovingAverage(0), lambda: Gain(-1), lambda: Gain(math.nan), lambda: DeadBand(1.5)]
+)
 def test_invalid_stage_settings_fail_at_construction(bad):
     with pytest.raises(ConfigError):
         bad()

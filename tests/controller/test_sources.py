@@ -68,7 +68,7 @@ def test_latest_frame_wins_when_the_consumer_is_slow(tmp_path):
 
 
 def test_missing_video_file_is_a_clear_error(tmp_path):
-    with pytest.raises(SourceError, match="nope.mp4"):
+    with pytest.raises(SourceError, match=r"nope\.mp4"):
         VideoCaptureSource(str(tmp_path / "nope.mp4")).open()
 
 
@@ -93,3 +93,55 @@ def test_image_folder_in_name_order_skipping_bad_files(tmp_path):
 def test_empty_folder_is_a_clear_error(tmp_path):
     with pytest.raises(SourceError, match="no images"):
         ImageFolderSource(tmp_path).open()
+
+
+def test_live_stream_latest_wins_and_reopens_after_a_drop():
+    import threading
+    import time
+
+    from sitl.video import MjpegStreamer
+
+    streamer = MjpegStreamer("http://127.0.0.1:0/video.mjpg")
+    streamer.start()
+    port = int(streamer.uri.rsplit(":", 1)[1].split("/")[0])
+    stop = threading.Event()
+
+    def publish(s):
+        i = 0
+        while not stop.is_set():
+            s.publish(np.full((120, 160, 3), i % 250, np.uint8))
+            i += 1
+            time.sleep(0.02)
+
+    pub = threading.Thread(target=publish, args=(streamer,), daemon=True)
+    pub.start()
+    src = VideoCaptureSource(streamer.uri, reconnect_initial_s=0.1, reconnect_max_s=0.5, max_consecutive_failures=2)
+    try:
+        src.open()
+        assert src.live and src.latest_only
+        first = src.read(timeout_s=20)
+        assert first is not None and first.image.shape == (120, 160, 3)
+        # the camera goes away, then comes back on the same port
+        stop.set()
+        pub.join()
+        streamer.close()
+        time.sleep(1.0)
+        stop.clear()
+        streamer = MjpegStreamer(f"http://127.0.0.1:{port}/video.mjpg")
+        streamer.start()
+        pub = threading.Thread(target=publish, args=(streamer,), daemon=True)
+        pub.start()
+        deadline = time.monotonic() + 30
+        while src.stats.reconnects == 0 and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert src.stats.reconnects >= 1
+        later = None
+        while later is None or later.index <= first.index:
+            later = src.read(timeout_s=20)
+            assert later is not None
+        assert later.t_ns > first.t_ns
+    finally:
+        src.close()
+        stop.set()
+        pub.join()
+        streamer.close()

@@ -16,7 +16,7 @@ from uav_tracker.log.recorder import McapRecorder, RecorderConfig
 from uav_tracker.recording import StepRecord, TruthRecord
 
 os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink2  # noqa: E402
+from pymavlink.dialects.v20 import common as mavlink2
 
 W, H = 320, 240
 FOV_H, FOV_V = 60.0, 46.83
@@ -59,7 +59,7 @@ class Flight:
 def scripted_flight(
     path: Path,
     *,
-    n_frames: int = 40,
+    n_frames: int = 80,
     fps: float = 10.0,
     sitl: bool = True,
     every_nth_frame: int = 1,
@@ -76,6 +76,10 @@ def scripted_flight(
     ``heartbeat_gap`` (seconds from the start). ``predict(image) -> (x, y)`` replaces the scripted
     C3Net output (used by the replay-log test).
     """
+    # The flight is recorded as fast as the CPU goes (synthetic timestamps): deep queues, so the
+    # tests see every record even on a loaded machine (dropping is tested on its own).
+    config.setdefault("max_pending_frames", 100_000)
+    config.setdefault("max_pending_messages", 1_000_000)
     rec = McapRecorder(RecorderConfig(path=path, every_nth_frame=every_nth_frame, jpeg_quality=jpeg_quality,
                                       **config))
     m = mav()
@@ -87,6 +91,9 @@ def scripted_flight(
     next_hb = 0.0
     hist: list[tuple[float, float]] = []
     pitch = yaw = 0.0
+    from sitl.metrics import MonitoringMetrics
+
+    monitoring = MonitoringMetrics()
 
     def mv(t_ns: int, direction: str, msg: Any) -> None:
         mt, fields, raw = packet(m, msg)
@@ -118,12 +125,12 @@ def scripted_flight(
         cx = W / 2 + (W / 3) * math.sin(i / 5)
         lx = (cx - W / 2) / (W / 2)
         if sitl:
+            monitoring.update(1, abs(cx - W / 2))
             boxes = [(1, cx - 15, H / 2 - 30, 30.0, 60.0), (2, 300.0, 10.0, 40.0, 60.0)]
             rec.record_truth(t + 100, TruthRecord(
                 frame_index=i, boxes=boxes, visible_ids=[1], centroid_px=(cx, H / 2), label_x=lx, label_y=0.0,
                 pitch_deg=pitch, yaw_deg=yaw,
-                metrics={"frames": i + 1, "avg_targets_in_fov": 1.0, "monitoring_time": 100.0,
-                         "avg_centroid_distance_px": None}))
+                metrics=monitoring.result().as_dict()))
         if steps:
             rx, ry = predict(img) if predict is not None else (lx + 0.05 * math.sin(i), 0.02 * math.cos(i))
             hist.append((rx, ry))

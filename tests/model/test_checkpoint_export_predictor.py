@@ -45,7 +45,7 @@ def test_missing_or_corrupt_checkpoint_names_the_path(tmp_path: Path, content):
     path = tmp_path / "broken.pt"
     if content is not None:
         path.write_bytes(content)
-    with pytest.raises(ModelError, match="broken.pt"):
+    with pytest.raises(ModelError, match=r"broken\.pt"):
         load_checkpoint(path)
 
 
@@ -90,7 +90,7 @@ def test_missing_or_corrupt_onnx_names_the_path(tmp_path: Path, content):
     path = tmp_path / "bad.onnx"
     if content is not None:
         path.write_bytes(content)
-    with pytest.raises(ModelError, match="bad.onnx"):
+    with pytest.raises(ModelError, match=r"bad\.onnx"):
         load_predictor(path)
 
 
@@ -113,7 +113,8 @@ def _nan_model(path: Path) -> Path:
         helper.make_node("Sub", ["two", "two"], ["zero"]),
         helper.make_node("Div", ["zero", "zero"], ["displacement"]),
     ]
-    model = helper.make_model(helper.make_graph(nodes, "nan", [inp], [out]), opset_imports=[helper.make_opsetid("", 17)])
+    graph = helper.make_graph(nodes, "nan", [inp], [out])
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 17)])
     onnx.checker.check_model(model)
     onnx.save(model, str(path))
     return path

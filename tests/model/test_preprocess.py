@@ -14,7 +14,7 @@ def test_bgr_frame_becomes_rgb_nchw_in_unit_range():
     assert x.shape == (1, 3, 240, 320) and x.dtype == np.float32
     assert x[0, 2].min() == pytest.approx(1.0)  # blue lands in the RGB "B" plane
     assert x[0, 0].max() == 0.0
-    assert 0.0 <= x.min() and x.max() <= 1.0
+    assert x.min() >= 0.0 and x.max() <= 1.0
 
 
 def test_rgb_input_is_not_swapped():

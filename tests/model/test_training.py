@@ -14,7 +14,7 @@ import torch
 from sitl.scene import Box, Target
 from uav_tracker.errors import ConfigError, DataError
 from uav_tracker.training.augment import PhotometricConfig
-from uav_tracker.training.data import SamplerConfig, SceneFrames, WindowSampler, parse_data_spec, paste_people, Cutout
+from uav_tracker.training.data import Cutout, SamplerConfig, SceneFrames, WindowSampler, parse_data_spec, paste_people
 from uav_tracker.training.train import euclidean_loss
 
 REPO = Path(__file__).resolve().parents[2]
@@ -45,7 +45,7 @@ def test_sampled_labels_point_at_the_target_after_translation_scale_and_flip():
     sampler = WindowSampler(
         [_toy_scene(rng)], config=SamplerConfig(photometric=NO_PHOTO, hflip=0.5, paste_fraction=0.0)
     )
-    checked = flipped_seen = 0
+    checked = 0
     for i in range(200):
         s = sampler(np.random.default_rng([1, i]))
         assert s.image.shape == (240, 320, 3) and s.image.dtype == np.uint8
@@ -55,14 +55,13 @@ def test_sampled_labels_point_at_the_target_after_translation_scale_and_flip():
             assert s.label.tolist() == [0.0, 0.0]
             continue
         # the box is >50% inside: its visible part's centre is near the box centre unless it is cut
-        full = 0 < xs.min() and xs.max() < 319 and 0 < ys.min() and ys.max() < 239
+        full = xs.min() > 0 and xs.max() < 319 and ys.min() > 0 and ys.max() < 239
         if not full:
             continue
         cx, cy = (xs.min() + xs.max() + 1) / 2, (ys.min() + ys.max() + 1) / 2
         assert s.label[0] == pytest.approx((cx - 160) / 160, abs=0.03)
         assert s.label[1] == pytest.approx((cy - 120) / 120, abs=0.03)
         checked += 1
-        flipped_seen += 1
     assert checked > 40
 
 
@@ -132,7 +131,7 @@ def test_train_cli_writes_checkpoints_history_and_curves_then_resumes(tmp_path: 
     hist = json.loads((out / "history.json").read_text())
     assert [h["epoch"] for h in hist] == [1]
     assert np.isfinite(hist[0]["train_loss"]) and "val_loss" in hist[0]
-    args = [a if a != "1" or i == 0 else a for i, a in enumerate(TINY_RUN)]
+    args = list(TINY_RUN)
     args[args.index("--epochs") + 1] = "2"
     r = _run_cli(["train", *args, "--out", str(out), "--resume"])
     assert r.returncode == 0, r.stderr[-2000:]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from conftest import near
+from sitl_testkit import near
 
 NAN = float("nan")
 ACCEPTED, DENIED, UNSUPPORTED, FAILED = 0, 2, 3, 4
@@ -78,17 +78,16 @@ def test_unknown_command_is_unsupported_and_other_targets_ignored(sitl_factory, 
 def test_ardupilot_287_angles_and_the_zero_rate_quirk(sitl_factory):
     sitl, client = sitl_factory(flavour="ardupilot")
     client.mav.gimbal_manager_set_pitchyaw_send(1, 1, 0, 0, math.radians(-10), math.radians(12), NAN, NAN)
-    pitch, yaw = client.wait_attitude(lambda p, y: near(p, -10) and near(y, 12))
-    assert near(sitl.attitude.pitch_deg, -10)
+    client.wait_attitude(lambda p, y: near(p, -10) and near(y, 12))
     # Angles with zero (not NaN) rates: ArduPilot ignores the whole message.
     client.mav.gimbal_manager_set_pitchyaw_send(1, 1, 0, 0, math.radians(5), math.radians(-5), 0.0, 0.0)
-    # Then a valid one proves the link is alive and the ignored one never moved the gimbal.
+    assert client.command_long(31999).result == UNSUPPORTED  # round trip: the 287 was handled
+    assert near(sitl.attitude.pitch_deg, -10) and near(sitl.attitude.yaw_deg, 12)
+    assert sitl.dropped().get("287 with both angles and rates (ardupilot ignores it; send NaN rates)") == 1
+    # A valid one still works.
     start = client.mark()
     client.mav.gimbal_manager_set_pitchyaw_send(1, 1, 0, 0, math.radians(-3), math.radians(4), NAN, NAN)
     client.wait_attitude(lambda p, y: near(p, -3) and near(y, 4), start=start)
-    seen = [m for m in client.messages[start:] if m.get_type() == "GIMBAL_DEVICE_ATTITUDE_STATUS"]
-    assert sitl.dropped().get("287 with both angles and rates (ardupilot ignores it; send NaN rates)") == 1
-    assert seen  # attitude kept streaming
 
 
 def test_ardupilot_angles_are_clamped_and_device_ids_checked(sitl_factory):
@@ -161,7 +160,9 @@ def test_1000_long_and_int(sitl_factory, flavour):
     ack = client.command_int(1000, 4, -8, NAN, NAN, YAW_LOCK, 0, 0)
     assert ack.result == ACCEPTED
     client.wait_attitude(lambda p, y: near(p, 4) and near(y, -8))
-    status = client.wait_for(lambda m: m.get_type() == "GIMBAL_MANAGER_STATUS" and m.flags & YAW_LOCK, start=client.mark())
+    status = client.wait_for(
+        lambda m: m.get_type() == "GIMBAL_MANAGER_STATUS" and m.flags & YAW_LOCK, start=client.mark()
+    )
     assert status.flags & YAW_LOCK
     # NaN pitch = keep pitch (spec); yaw moves. Never NaN in the attitude.
     ack = client.command_long(1000, NAN, 2, 0, 0, 0, 0, 0)
@@ -195,7 +196,7 @@ def test_205_mount_control(sitl_factory, flavour):
 
 @pytest.mark.parametrize("flavour", ["ardupilot", "px4"])
 def test_1001_configure_and_281(sitl_factory, flavour):
-    sitl, client = sitl_factory(flavour=flavour)
+    _sitl, client = sitl_factory(flavour=flavour)
     dev = take_control(client, flavour)
     status = client.wait_for(
         lambda m: m.get_type() == "GIMBAL_MANAGER_STATUS" and m.primary_control_sysid == client.system_id
@@ -204,7 +205,9 @@ def test_1001_configure_and_281(sitl_factory, flavour):
     assert status.gimbal_device_id == dev
     # -3 releases control when the sender holds it.
     assert client.command_long(1001, -3, -3, -3, -3, 0, 0, dev).result == ACCEPTED
-    client.wait_for(lambda m: m.get_type() == "GIMBAL_MANAGER_STATUS" and m.primary_control_sysid == 0, start=client.mark())
+    client.wait_for(
+        lambda m: m.get_type() == "GIMBAL_MANAGER_STATUS" and m.primary_control_sysid == 0, start=client.mark()
+    )
     # -2: px4 = PX4 itself takes control; ardupilot = the caller.
     start = client.mark()
     assert client.command_long(1001, -2, -2, -1, -1, 0, 0, dev).result == ACCEPTED
@@ -229,8 +232,10 @@ def test_511_set_message_interval(sitl_factory, flavour):
     assert client.command_long(511, 285, 20_000).result == ACCEPTED  # 50 Hz
     start = client.mark()
     client.wait_for(
-        lambda m: m.get_type() == "GIMBAL_DEVICE_ATTITUDE_STATUS"
-        and sum(1 for x in client.messages[start:] if x.get_type() == "GIMBAL_DEVICE_ATTITUDE_STATUS") >= 20,
+        lambda m: (
+            m.get_type() == "GIMBAL_DEVICE_ATTITUDE_STATUS"
+            and sum(1 for x in client.messages[start:] if x.get_type() == "GIMBAL_DEVICE_ATTITUDE_STATUS") >= 20
+        ),
         timeout_s=15,
         start=start,
     )

@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from uav_tracker.cli._scene_args import SCENE_HELP, add_scene_arguments, scene_spec_from_args
+
 EPILOG = """examples:
   uav-tracker explain ../shared/data/PETS2009/S2L2 --frame 400 --yaw 10 --pitch -5 --out explain.png
   uav-tracker explain synthetic --frame 30 --out explain_synth.png
@@ -19,11 +21,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         "explain", help="explain a C3Net prediction (Grad-CAM, activity map)", description=__doc__, epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("source", help="an image file, a scene (MOT folder or 'synthetic')")
+    p.epilog = EPILOG + "\nSCENE may also be an image file (.jpg/.png/.bmp).\n" + SCENE_HELP
+    add_scene_arguments(p)
     p.add_argument("--frame", type=int, default=0, help="scene frame, 0-based (default 0)")
     p.add_argument("--yaw", type=float, default=0.0, help="camera yaw in degrees, + right (default 0: centre)")
     p.add_argument("--pitch", type=float, default=0.0, help="camera pitch in degrees, + up (default 0)")
-    p.add_argument("--seed", type=int, default=0, help="synthetic scene seed (default 0)")
     p.add_argument("--model", type=Path, default=None, help="torch checkpoint (default: the shipped models/c3net.pt)")
     p.add_argument("--block", type=int, default=None, help="conv block for Grad-CAM, 1-based (default: last)")
     p.add_argument("--out", type=Path, required=True, help="PNG to write")
@@ -47,13 +49,13 @@ def _explain(args: argparse.Namespace) -> int:
 def _input(args: argparse.Namespace):
     from sitl.camera import VirtualCamera
     from sitl.groundtruth import view_truth
-    from sitl.scenes import SceneSpec, open_scene
+    from sitl.scenes import open_scene
     from sitl.scenes.mot import read_image
 
-    src = Path(args.source)
+    src = Path(args.scene)
     if src.suffix.lower() in IMAGE_SUFFIXES:
         return read_image(src), None, src.name
-    with open_scene(SceneSpec(source=args.source, seed=args.seed)) as scene:
+    with open_scene(scene_spec_from_args(args)) as scene:
         frame = scene.frame(args.frame)
         cam = VirtualCamera(scene.frame_size)
         pitch, yaw = cam.limits().clamp(args.pitch, args.yaw)

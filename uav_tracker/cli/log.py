@@ -1,4 +1,4 @@
-"""``uav-tracker log info|plot|export|metrics``: inspect a flight log (MCAP), complete or truncated."""
+"""Inspect a flight log (MCAP), complete or truncated: info, plot, export, metrics."""
 
 from __future__ import annotations
 

@@ -25,8 +25,13 @@ def _add_scene_arguments(p: argparse.ArgumentParser) -> None:
             raise
         p.add_argument("scene", metavar="SCENE", help="a MOT folder, or 'synthetic' for the procedural scene")
         p.add_argument("--seed", type=int, default=0, help="synthetic scene seed (default 0)")
+        p.add_argument("--frames", type=int, default=None, help="replay at most this many frames (default: all)")
         return
     add_scene_arguments(p)
+    # the scene group's --frames is also the replay length (synthetic: the scene is that long)
+    for action in p._actions:
+        if "--frames" in action.option_strings:
+            action.help = "replay at most N frames (default: the whole scene; synthetic: its length, 600)"
 
 
 def _scene_spec(args: argparse.Namespace) -> Any:
@@ -66,7 +71,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         default="c3net",
         help="steering: c3net (default), oracle (true centroid) or static (camera never moves)",
     )
-    p.add_argument("--frames", type=int, default=None, help="replay at most this many frames (default: all)")
     p.add_argument("--initial-pitch", type=float, default=0.0, help="initial gimbal pitch [deg] (default 0: centre)")
     p.add_argument("--initial-yaw", type=float, default=0.0, help="initial gimbal yaw [deg] (default 0: centre)")
     p.add_argument("--fov-h", type=float, default=60.0, help="virtual camera horizontal FoV [deg] (default 60)")

@@ -78,9 +78,12 @@ def _train(args: argparse.Namespace) -> int:
         plates=tuple(parse_data_spec(s) for s in args.plates),
         out=args.out, epochs=args.epochs, batch=args.batch, lr=args.lr, seed=args.seed,
         samples_per_epoch=args.samples_per_epoch, val_samples=args.val_samples, device=args.device,
-        bf16=None if args.precision == "auto" else args.precision == "bf16", workers=args.workers, resume=args.resume, max_steps=args.max_steps,
+        bf16=None if args.precision == "auto" else args.precision == "bf16",
+        workers=args.workers, resume=args.resume, max_steps=args.max_steps,
         copy_paste=not args.no_copy_paste, progress=not args.no_progress,
-        sampler=SamplerConfig(category_weights=(empty, rest * 3 / 7, rest * 4 / 7), paste_fraction=args.paste_fraction),
+        sampler=SamplerConfig(
+            category_weights=(empty, rest * 3 / 7, rest * 4 / 7), paste_fraction=args.paste_fraction
+        ),
     )
     summary = train(cfg)
     if summary:

@@ -217,6 +217,7 @@ class MavlinkGimbalLink(GimbalLink):
     def __init__(self, config: MavlinkLinkConfig, recorder: Recorder | None = None) -> None:
         self.config = config
         self.recorder: Recorder = recorder or NullRecorder()
+        self._record = type(self.recorder) is not NullRecorder  # skip to_dict() when nobody records
         self.stats = LinkStats()
         self._conn: Any = None
         self._cond = threading.Condition()
@@ -297,35 +298,47 @@ class MavlinkGimbalLink(GimbalLink):
             self._cond.wait_for(lambda: self._state in wanted, timeout=timeout_s)
             return self._state
 
-    def connect(self, timeout_s: float = 10.0) -> None:
+    def open(self) -> None:
+        """Open the connection and start the reader and heartbeat threads (``connect`` does it too).
+
+        Opening first lets a ``udpin`` socket be bound before the autopilot starts talking.
+        """
         if self._conn is not None:
             return
         cfg = self.config
         self._set_state(LinkState.CONNECTING, "info", f"connecting to {cfg.url}")
-        self._conn = open_mavlink_connection(
-            cfg.url, system_id=cfg.system_id, component_id=cfg.component_id, baud=cfg.baud
-        )
+        conn = open_mavlink_connection(cfg.url, system_id=cfg.system_id, component_id=cfg.component_id, baud=cfg.baud)
         if cfg.signing_key_path is not None:
-            key = read_signing_key(cfg.signing_key_path)
-            self._conn.setup_signing(key, sign_outgoing=True, allow_unsigned_callback=None)
+            try:
+                key = read_signing_key(cfg.signing_key_path)
+            except ConfigError:
+                conn.close()
+                raise
+            conn.setup_signing(key, sign_outgoing=True, allow_unsigned_callback=None)
             self._event("info", f"MAVLink2 signing on (key {cfg.signing_key_path})")
+        self._conn = conn
         self._stop.clear()
         self._wake_r, self._wake_w = os.pipe()
         for name, target in (("mavlink-reader", self._reader_loop), ("mavlink-supervisor", self._supervisor_loop)):
             t = threading.Thread(target=target, name=name, daemon=True)
             t.start()
             self._threads.append(t)
+
+    def connect(self, timeout_s: float = 10.0) -> None:
+        if self._protocol is not None and self._conn is not None:
+            return
+        self.open()
         try:
             self._wait_autopilot(timeout_s)
             self._discover()
         except BaseException:
             self._shutdown()
+            self._set_state(LinkState.DISCONNECTED, "info", f"connect to {self.config.url} failed")
             raise
 
     def send(self, command: MotionCommand) -> MotionCommand | None:
-        with self._cond:
-            if self._state is not LinkState.READY:
-                return None
+        if self._state is not LinkState.READY:  # one attribute read: no lock on the hot path
+            return None
         limits = self._limits
         pitch, yaw = command.pitch_deg, command.yaw_deg
         if math.isfinite(pitch) and math.isfinite(yaw):
@@ -661,9 +674,11 @@ class MavlinkGimbalLink(GimbalLink):
             except OSError as e:
                 log.warning("MAVLink send failed on %s: %s", self.config.url, e)
                 return
-            raw = bytes(msg.get_msgbuf())
             self.stats.messages_out += 1
-        self.recorder.record_mavlink(time.monotonic_ns(), "out", msg.get_type(), msg.to_dict(), raw)
+        if self._record:
+            self.recorder.record_mavlink(
+                time.monotonic_ns(), "out", msg.get_type(), msg.to_dict(), bytes(msg.get_msgbuf())
+            )
 
     # --- threads ------------------------------------------------------------------------
     def _reader_loop(self) -> None:
@@ -696,7 +711,8 @@ class MavlinkGimbalLink(GimbalLink):
             self.stats.bad_data += 1
             return
         self.stats.messages_in += 1
-        self.recorder.record_mavlink(time.monotonic_ns(), "in", mtype, msg.to_dict(), bytes(msg.get_msgbuf()))
+        if self._record:
+            self.recorder.record_mavlink(time.monotonic_ns(), "in", mtype, msg.to_dict(), bytes(msg.get_msgbuf()))
         src = (msg.get_srcSystem(), msg.get_srcComponent())
         ap = self._autopilot_id
         if mtype == "HEARTBEAT":

@@ -39,9 +39,11 @@ def open_recorder(
     flush_interval_s: float = 1.0,
     rotate_size_bytes: int | None = None,
     rotate_duration_s: float | None = None,
+    live_port: int | None = None,
 ) -> McapRecorder:
     """Start recording to ``path`` (None: ``logs/<timestamp>.mcap``). Close it with ``close()``.
 
+    ``live_port`` also serves the channels live over Foxglove's WebSocket protocol (127.0.0.1).
     Invalid settings raise ConfigError; I/O problems never raise (the recorder logs one error
     and records nothing, see :attr:`McapRecorder.failed`).
     """
@@ -53,5 +55,6 @@ def open_recorder(
         flush_interval_s=flush_interval_s,
         rotate_size_bytes=rotate_size_bytes,
         rotate_duration_s=rotate_duration_s,
+        live_port=live_port,
     )
     return McapRecorder(config)

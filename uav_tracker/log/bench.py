@@ -136,7 +136,8 @@ def main(args: argparse.Namespace) -> int:
     p = r["per_frame_us"]
     sys.stdout.write(
         f"recorder cost on the calling thread, {r['frames']} frames {r['size'][0]}x{r['size'][1]} at {r['fps']:g} fps, "
-        f"JPEG q{r['jpeg_quality']}, every {r['every_nth_frame']}th frame:\n"
+        f"JPEG q{r['jpeg_quality']}, " + ("every frame" if r["every_nth_frame"] == 1 else
+                                         f"1 frame in {r['every_nth_frame']}") + ":\n"
         f"  per frame: mean {p['mean']:.0f} us, p50 {p['p50']:.0f} us, p99 {p['p99']:.0f} us, max {p['max']:.0f} us "
         f"(target < 1000 us: {'met' if r['target_met'] else 'NOT met'})\n"
         f"  inline JPEG encode would cost {r['inline_jpeg_encode_us_p50']:.0f} us/frame (done on the writer thread)\n"

@@ -77,7 +77,17 @@ def draw_annotations(image: np.ndarray, ann: dict[str, Any]) -> np.ndarray:
     for t in ann.get("texts", []):
         org = _pt(t.get("position") or {})
         scale = max(0.3, float(t.get("font_size", 12.0)) / 30.0)
-        cv2.putText(image, str(t.get("text", "")), org, cv2.FONT_HERSHEY_SIMPLEX, scale,
+        text = str(t.get("text", ""))
+        bg = _bgr(t.get("background_color"))
+        if bg is not None:  # Foxglove draws the label on its background box
+            (tw, th), base = cv2.getTextSize(text, cv2.FONT_HERSHEY_SIMPLEX, scale, 1)
+            alpha = float((t.get("background_color") or {}).get("a", 1.0))
+            x0, y0 = max(0, org[0] - 2), max(0, org[1] - th - 2)
+            x1, y1 = min(image.shape[1], org[0] + tw + 2), min(image.shape[0], org[1] + base)
+            if x1 > x0 and y1 > y0:
+                roi = image[y0:y1, x0:x1]
+                roi[:] = (roi * (1.0 - alpha) + np.array(bg) * alpha).astype(np.uint8)
+        cv2.putText(image, text, org, cv2.FONT_HERSHEY_SIMPLEX, scale,
                     _bgr(t.get("text_color")) or (255, 255, 255), 1, cv2.LINE_AA)
     return image
 
@@ -108,18 +118,22 @@ def _open_video(path: Path, fps: float, size: tuple[int, int]) -> tuple[Any, Pat
 
 def export_video(log_path: str | Path, out: str | Path, *, overlays: bool = True) -> ExportResult:
     """Frames of ``/camera/image`` with ``/camera/annotations`` drawn on, at the recorded frame rate."""
+    # Two passes, so a long flight's images never sit in memory: annotations and frame times
+    # first, then the images streamed into the encoder.
     reader = LogReader(log_path)
-    wanted = [topics.CAMERA_IMAGE, topics.CAMERA_ANNOTATIONS] if overlays else [topics.CAMERA_IMAGE]
-    data = reader.read_all(wanted)
-    images = data.get(topics.CAMERA_IMAGE, [])
-    if not images:
+    anns: dict[int, dict[str, Any]] = {}
+    times: list[int] = []
+    for m in reader.iter_messages([topics.CAMERA_IMAGE, topics.CAMERA_ANNOTATIONS] if overlays
+                                  else [topics.CAMERA_IMAGE]):
+        if m.topic == topics.CAMERA_IMAGE:
+            times.append(m.log_time_ns)
+        else:
+            d = m.decode()
+            anns[_stamp_ns(d.get("timestamp")) or m.log_time_ns] = d
+    if not times:
         note = f"; {reader.problems[0]}" if reader.problems else ""
         raise LogError(f"{reader.path}: no camera frames ({topics.CAMERA_IMAGE}) in this log{note}")
-    anns: dict[int, dict[str, Any]] = {}
-    for m in data.get(topics.CAMERA_ANNOTATIONS, []):
-        d = m.decode()
-        anns[_stamp_ns(d.get("timestamp")) or m.log_time_ns] = d
-    times = [m.log_time_ns for m in images]
+    times.sort()
     dts = [(b - a) / 1e9 for a, b in itertools.pairwise(times) if b > a]
     fps = 1.0 / statistics.median(dts) if dts else 10.0
     fps = float(min(max(round(fps, 2), 1.0), 60.0))
@@ -130,7 +144,7 @@ def export_video(log_path: str | Path, out: str | Path, *, overlays: bool = True
     written = bad = 0
     size: tuple[int, int] | None = None
     try:
-        for m in images:
+        for m in reader.iter_messages([topics.CAMERA_IMAGE]):
             msg = m.decode()
             img = cv2.imdecode(np.frombuffer(msg.get("data", b""), dtype=np.uint8), cv2.IMREAD_COLOR)
             if img is None:
@@ -150,7 +164,7 @@ def export_video(log_path: str | Path, out: str | Path, *, overlays: bool = True
         if writer is not None:
             writer.release()
     if written == 0:
-        raise LogError(f"{reader.path}: none of the {len(images)} camera frames could be decoded")
+        raise LogError(f"{reader.path}: none of the {len(times)} camera frames could be decoded")
     notes = [n for n in (note, f"{bad} undecodable frames skipped" if bad else "",
                          "; ".join(reader.problems)) if n]
     return ExportResult(str(out_path), written, "; ".join(notes))
@@ -248,7 +262,7 @@ def export_tlog(log_path: str | Path, out: str | Path) -> ExportResult:
     note = ""
     infos = data.get(topics.RUN_INFO, [])
     if infos:
-        info = infos[0].decode()
+        info = infos[0].decode()  # the offset of the first record (the clocks drift apart slowly)
         if isinstance(info.get("wall_time_ns"), int) and isinstance(info.get("monotonic_ns"), int):
             offset_ns = info["wall_time_ns"] - info["monotonic_ns"]
     if not offset_ns:

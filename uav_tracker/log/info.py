@@ -122,7 +122,7 @@ def summarize(path: str | Path) -> LogInfo:
     in_types: Counter[str] = Counter()
     cmd_sent: Counter[str] = Counter()
     acks: Counter[tuple[str, str]] = Counter()
-    run: dict[str, Any] = {}
+    run_infos: list[dict[str, Any]] = []
     last_metrics: dict[str, Any] | None = None
     last_stats: dict[str, Any] | None = None
 
@@ -145,8 +145,7 @@ def summarize(path: str | Path) -> LogInfo:
         elif topic == topics.RECORDER_STATS:
             last_stats = m.decode()
         elif topic == topics.RUN_INFO:
-            if not run:
-                run = m.decode()
+            run_infos.append(m.decode())
         elif topic == topics.EVENTS:
             d = m.decode()
             events.append((t, int(d.get("level", 0)), str(d.get("message", ""))))
@@ -183,9 +182,11 @@ def summarize(path: str | Path) -> LogInfo:
     )
     if start is None:
         return info
-    info.run = {k: run[k] for k in ("software_version", "model_hash", "model_path", "command", "scene",
-                                    "fov_h_deg", "fov_v_deg", "image_width", "image_height") if k in run}
-    stride = int(run.get("recorder", {}).get("every_nth_frame", 1) or 1)
+    run = topics.merge_run_info(run_infos)
+    info.run = {k: v for k in ("software_version", "model_hash", "model_path", "command", "scene", "flavour",
+                               "protocol", "fov_h_deg", "fov_v_deg", "image_width", "image_height")
+                if (v := topics.find_value(run, k)) is not None}
+    stride = int(topics.find_value(run, "every_nth_frame") or 1)
 
     # Frames: recorded images, gaps in time; controller steps, gaps in frame index.
     frames: dict[str, Any] = {"images": len(image_times), "every_nth_frame": stride}
@@ -264,13 +265,15 @@ def format_info(info: LogInfo) -> str:
     lines.append(f"duration {info.duration_s:.2f} s")
     if info.run:
         lines.append("run: " + ", ".join(f"{k}={v}" for k, v in info.run.items()))
-    lines.append(f"{'channel':<34} {'schema':<28} {'count':>7} {'rate Hz':>8}")
+    tw = max([len("channel"), *(len(c.topic) for c in info.channels)])
+    sw = max([len("schema"), *(len(c.schema or "-") for c in info.channels)])
+    lines.append(f"{'channel':<{tw}} {'schema':<{sw}} {'count':>7} {'rate Hz':>8}")
     for c in info.channels:
-        lines.append(f"{c.topic:<34} {c.schema or '-':<28} {c.count:>7} {c.rate_hz:>8.2f}")
+        lines.append(f"{c.topic:<{tw}} {c.schema or '-':<{sw}} {c.count:>7} {c.rate_hz:>8.2f}")
     f = info.frames
     if f:
         nth = f.get("every_nth_frame", 1)
-        parts = [f"images {f.get('images', 0)}" + (f" (every {nth}th frame)" if nth > 1 else "")]
+        parts = [f"images {f.get('images', 0)}" + (f" (1 frame in {nth})" if nth > 1 else "")]
         if "steps" in f:
             parts.append(f"steps {f['steps']} (frames {f['first_index']}..{f['last_index']}, "
                          f"{f['frames_missing']} missing)")

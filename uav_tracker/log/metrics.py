@@ -48,13 +48,10 @@ def recompute_metrics(path: str | Path) -> LogMetrics:
         extra = f"; {reader.problems[0]}" if reader.problems else ""
         raise LogError(f"{reader.path}: no ground truth ({topics.SITL_TRUTH}); metrics need a SITL log{extra}")
     notes = list(reader.problems)
-    info = data[topics.RUN_INFO][0].decode() if data.get(topics.RUN_INFO) else {}
-    size = None
-    for wk, hk in (("window_width", "window_height"), ("image_width", "image_height")):
-        w, h = info.get(wk), info.get(hk)
-        if isinstance(w, int | float) and isinstance(h, int | float) and w > 0 and h > 0:
-            size = (float(w), float(h))
-            break
+    info = topics.merge_run_info([m.decode() for m in data.get(topics.RUN_INFO, [])])
+    # Truth is in window pixels: the window size first, else the image size.
+    size = (topics.size_value(info, "window_width", "window_height", "window_size")
+            or topics.size_value(info, "image_width", "image_height", "output_size"))
     if size is None:
         notes.append("no window size in /run/info: centroid distance not computed")
     by_frame: dict[int, dict[str, Any]] = {}

@@ -12,6 +12,9 @@ from uav_tracker.log.reader import LogReader
 
 logger = logging.getLogger(__name__)
 
+LEGEND = {"loc": "upper left", "bbox_to_anchor": (1.005, 1.0), "fontsize": 7, "borderaxespad": 0.0}
+"""Legends right of each panel, never over the data."""
+
 
 def _num(v: Any) -> float:
     return float(v) if isinstance(v, int | float) else float("nan")
@@ -33,7 +36,7 @@ def plot_log(path: str | Path, out: str | Path) -> Path:
         raise LogError(f"{reader.path}: no {topics.CONTROLLER_STEP} or {topics.SITL_TRUTH} messages to plot{note}")
     t0 = min(m.log_time_ns for m in steps + truth)
     panels = 4 if truth else 3
-    fig, axes = plt.subplots(panels, 1, figsize=(11, 2.6 * panels + 0.6), sharex=True)
+    fig, axes = plt.subplots(panels, 1, figsize=(13, 2.6 * panels + 0.6), sharex=True)
     title = Path(path).name + ("" if reader.complete else "  (incomplete log)")
     fig.suptitle(title)
 
@@ -53,7 +56,7 @@ def plot_log(path: str | Path, out: str | Path) -> Path:
             ax.plot(tt, [_num(x.get("pitch_deg")) for x in td], color="tab:blue", lw=0.6, alpha=0.5, label="SITL pitch")
             ax.plot(tt, [_num(x.get("yaw_deg")) for x in td], color="tab:orange", lw=0.6, alpha=0.5, label="SITL yaw")
         ax.set_ylabel("gimbal [deg]")
-        ax.legend(loc="upper left", fontsize=7, ncol=3)
+        ax.legend(**LEGEND)
         ax.grid(alpha=0.3)
 
         ax = axes[1]
@@ -66,7 +69,7 @@ def plot_log(path: str | Path, out: str | Path) -> Path:
             ax.plot(tt, [_num(x.get("label_y")) for x in td], color="tab:purple", lw=0.6, ls=":", label="truth y")
         ax.set_ylabel("displacement [-1,1]")
         ax.set_ylim(-1.05, 1.05)
-        ax.legend(loc="upper left", fontsize=7, ncol=3)
+        ax.legend(**LEGEND)
         ax.grid(alpha=0.3)
 
         ax = axes[2]
@@ -76,7 +79,7 @@ def plot_log(path: str | Path, out: str | Path) -> Path:
                     label=stage)
         ax.set_ylabel("latency [ms]")
         if stages:
-            ax.legend(loc="upper left", fontsize=7, ncol=len(stages))
+            ax.legend(**LEGEND)
         else:
             ax.text(0.5, 0.5, "no latency recorded", transform=ax.transAxes, ha="center")
         ax.grid(alpha=0.3)
@@ -92,7 +95,7 @@ def plot_log(path: str | Path, out: str | Path) -> Path:
         ax.step(tt, [len(x.get("boxes", [])) for x in td], where="post", color="grey", lw=0.7,
                 label="targets overlapping the window")
         ax.set_ylabel("targets")
-        ax.legend(loc="upper left", fontsize=7)
+        ax.legend(**LEGEND)
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("time [s]")
     fig.tight_layout()

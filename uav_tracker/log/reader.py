@@ -173,9 +173,10 @@ class LogReader:
             self.problems.append(f"{self.path.name}: no footer (recording did not close cleanly)")
 
     def _describe_stop(self, e: Exception, pos: int, recovered: int) -> str:
-        from mcap.exceptions import EndOfFile
+        from mcap.exceptions import EndOfFile, RecordLengthLimitExceeded
 
-        if isinstance(e, EndOfFile | struct.error) or pos >= self.size_bytes:
+        # The length limit is the file size: a record longer than the file was cut off too.
+        if isinstance(e, EndOfFile | struct.error | RecordLengthLimitExceeded) or pos >= self.size_bytes:
             return (f"{self.path.name}: truncated at byte {self.size_bytes} (no footer); "
                     f"{recovered} messages recovered before the cut")
         return f"{self.path.name}: unreadable record near byte {pos}: {e}; {recovered} messages recovered before it"

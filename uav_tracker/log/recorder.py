@@ -3,10 +3,20 @@
 Why ``foxglove-sdk`` (and not ``mcap`` + ``foxglove-schemas-protobuf``): the SDK is already a
 dependency, ships every well-known schema (``foxglove.CompressedImage``, ``ImageAnnotations``,
 ``FrameTransform``, ``Log``, ``CameraCalibration``) with a native encoder, writes chunked,
-compressed MCAP in Rust, exposes ``flush()`` to close a chunk on our timer, and can serve the same
-channels live over a WebSocket later. The alternative needs ``foxglove-schemas-protobuf`` *and* the
-``protobuf`` runtime (neither installed) and pure-Python chunk writing. Reading back uses the plain
-``mcap`` reader plus :mod:`uav_tracker.log.protobuf` (no ``protobuf`` package needed).
+compressed MCAP in Rust, exposes ``flush()`` to close a chunk on our timer, and serves the same
+channels live over Foxglove's WebSocket protocol when asked (``live_port``). The alternative
+needs ``foxglove-schemas-protobuf`` *and* the ``protobuf`` runtime (neither installed) and
+pure-Python chunk writing. Reading back uses the plain ``mcap`` reader plus
+:mod:`uav_tracker.log.protobuf` (no ``protobuf`` package needed).
+
+Channels (topic: schema): ``/camera/image`` foxglove.CompressedImage (JPEG, every Nth frame),
+``/camera/annotations`` foxglove.ImageAnnotations (image centre, predicted motion arrows, SITL
+truth boxes + centroid; same ``timestamp`` as the image), ``/camera/calibration``
+foxglove.CameraCalibration (pinhole from the FoV), ``/camera/mount`` and ``/gimbal/attitude`` /
+``/gimbal/command`` foxglove.FrameTransform (reported / commanded attitude, FRD ``vehicle`` frame),
+``/events`` foxglove.Log; JSON (with JSON Schema): ``/controller/step``, ``/run/info``,
+``/sitl/truth``, ``/sitl/metrics``, ``/recorder/stats``, ``/mavlink/{in,out}/<MSG>`` (decoded
+fields) and ``/mavlink/raw`` (base64 packet + direction, for ``log export --tlog``).
 
 Threading: every ``record_*`` method runs on the caller's (control) thread and only puts a small
 item on a bounded queue (a frame is copied; at most ``max_pending_frames`` wait). One writer
@@ -20,6 +30,11 @@ a streaming MCAP reader (:mod:`uav_tracker.log.reader`). :meth:`McapRecorder.clo
 summary and footer; it is idempotent and nothing global (signal handlers, atexit) is registered:
 the caller closes the recorder on SIGINT/SIGTERM. A write error (disk full, I/O error, read-only
 directory) logs one error, stops recording, and never raises into the caller.
+
+Rotation: with ``rotate_size_bytes`` / ``rotate_duration_s`` the recording continues in
+``<name>_001.mcap``, ``<name>_002.mcap``... (checked at each flush, so a file overshoots by at most
+one flush interval); each file is complete on its own and starts with ``/run/info`` and the
+camera calibration again.
 
 Time base: every ``log_time`` and every message ``timestamp`` is the caller's
 ``time.monotonic_ns()``; ``/run/info`` holds the wall-clock time of the same instant so tools can
@@ -73,6 +88,10 @@ class RecorderConfig:
     max_pending_frames: int = 8
     max_pending_messages: int = 4096
     close_timeout_s: float = 10.0
+    live_port: int | None = None
+    """Also serve every channel live over the Foxglove WebSocket protocol on this port (0: any free
+    port; None: off). Open ``ws://HOST:PORT`` in Foxglove; same schemas as the file."""
+    live_host: str = "127.0.0.1"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "path", Path(self.path))
@@ -90,6 +109,8 @@ class RecorderConfig:
             raise ConfigError(f"rotate_duration_s={self.rotate_duration_s} must be >= 1 s or None")
         if self.compression not in ("lz4", "zstd", "none"):
             raise ConfigError(f"compression={self.compression!r} must be lz4, zstd or none")
+        if self.live_port is not None and not 0 <= self.live_port <= 65535:
+            raise ConfigError(f"live_port={self.live_port} must be in 0..65535 or None")
         if self.max_pending_frames < 1 or self.max_pending_messages < 16:
             raise ConfigError("max_pending_frames must be >= 1 and max_pending_messages >= 16")
 
@@ -191,6 +212,7 @@ _STOP = object()
 _ANNOTATION_WAIT_FRAMES = 2
 """An annotation for frame i is written once a record of frame i+2 arrives (or on close): the
 step and the SITL truth of a frame may arrive in either order, slightly after the frame."""
+_MAX_PENDING_ANNOTATIONS = 8
 
 
 _ts = foxglove_timestamp
@@ -257,6 +279,7 @@ class McapRecorder:
         self._file_index = 0
         self._file_opened_s = 0.0
         self._thread: threading.Thread | None = None
+        self._server: Any = None  # the live WebSocket view, when on
         # Writer-thread state.
         self._ctx: Any = None
         self._channels: dict[str, Any] = {}
@@ -281,8 +304,25 @@ class McapRecorder:
         except OSError as e:
             self._fail(f"cannot create flight log {config.path}: {e}")
             return
+        if config.live_port is not None:
+            self._start_live_view(config.live_host, config.live_port)
         self._thread = threading.Thread(target=self._run, name="mcap-recorder", daemon=True)
         self._thread.start()
+
+    def _start_live_view(self, host: str, port: int) -> None:
+        import foxglove
+
+        try:
+            self._server = foxglove.start_server(name="uav-tracker", host=host, port=port, context=self._ctx)
+        except Exception as e:  # the file still records; the live view is a convenience
+            logger.warning("flight log: live view on %s:%d not started: %s", host, port, e)
+            return
+        logger.info("flight log: live view at ws://%s:%d (open it in Foxglove)", host, self._server.port)
+
+    @property
+    def live_port(self) -> int | None:
+        """The port of the live WebSocket view, None when it is off."""
+        return None if self._server is None else int(self._server.port)
 
     # ------------------------------------------------------------------ caller (control) thread
 
@@ -448,6 +488,7 @@ class McapRecorder:
                 break
             if item is not None and self._error is None:
                 self._handle(item)
+                time.sleep(0)  # release the GIL between records: the control thread never waits on us long
             now = time.monotonic()
             if now >= next_flush:
                 next_flush = now + interval
@@ -558,6 +599,12 @@ class McapRecorder:
             except Exception as e:
                 logger.warning("flight log: could not write the final records: %s", e)
         self._close_file()
+        if self._server is not None:
+            try:
+                self._server.stop()
+            except Exception as e:
+                logger.debug("flight log: live view stop failed: %s", e)
+            self._server = None
         # Release frames still queued (close after a failure, or the writer gave up).
         while True:
             try:
@@ -613,17 +660,18 @@ class McapRecorder:
                     "compression": self.config.compression,
                 },
             }
-            self._run_info = info
-            fov_h = info.get("fov_h_deg")
-            if isinstance(fov_h, int | float):
-                fov_v = info.get("fov_v_deg")
-                self._fov = (float(fov_h), float(fov_v) if isinstance(fov_v, int | float) else None)
-            w, h = info.get("image_width"), info.get("image_height")
-            if isinstance(w, int) and isinstance(h, int) and w > 0 and h > 0:
-                self._info_size = (w, h)
-            ww, wh = info.get("window_width"), info.get("window_height")
-            if isinstance(ww, int | float) and isinstance(wh, int | float) and ww > 0 and wh > 0:
-                self._window_size = (float(ww), float(wh))
+            merged = {**(self._run_info or {}), **info}
+            self._run_info = merged
+            fov_h = topics.find_value(merged, "fov_h_deg")
+            if isinstance(fov_h, int | float) and fov_h > 0:
+                fov_v = topics.find_value(merged, "fov_v_deg")
+                self._fov = (float(fov_h), float(fov_v) if isinstance(fov_v, int | float) and fov_v > 0 else None)
+            size = topics.size_value(merged, "image_width", "image_height", "output_size")
+            if size is not None:
+                self._info_size = (int(size[0]), int(size[1]))
+            window = topics.size_value(merged, "window_width", "window_height", "window_size")
+            if window is not None:
+                self._window_size = window
         self._log_json(topics.RUN_INFO, topics.RUN_INFO_SCHEMA, t_ns, info)
         try:
             self._writer.write_metadata("run_info", {str(k): json.dumps(_jsonable(v)) for k, v in info.items()})
@@ -657,6 +705,15 @@ class McapRecorder:
         )
         self._channel(topics.CAMERA_CALIBRATION, CameraCalibrationChannel).log(msg, log_time=t_ns)
         self._calibrated_size = (width, height)
+        # gimbal (FRD) -> camera optical frame (x right, y down, z forward), so Foxglove's 3D panel
+        # draws the camera frustum turning with /gimbal/attitude.
+        from foxglove.channels import FrameTransformChannel
+        from foxglove.messages import FrameTransform, Quaternion, Vector3
+
+        mount = FrameTransform(timestamp=_ts(t_ns), parent_frame_id=topics.GIMBAL_FRAME_ID,
+                               child_frame_id=topics.CAMERA_FRAME_ID, translation=Vector3(x=0.0, y=0.0, z=0.0),
+                               rotation=Quaternion(x=0.5, y=0.5, z=0.5, w=0.5))
+        self._channel(topics.CAMERA_MOUNT, FrameTransformChannel).log(mount, log_time=t_ns)
         self._dirty = True
 
     def _write_frame(self, t_ns: int, frame_index: int, image: np.ndarray) -> None:
@@ -682,7 +739,10 @@ class McapRecorder:
 
     def _saw_index(self, frame_index: int) -> None:
         self._latest_index = max(self._latest_index, frame_index)
-        while self._pending_ann and self._pending_ann[0].frame_index + _ANNOTATION_WAIT_FRAMES <= self._latest_index:
+        while self._pending_ann and (
+            self._pending_ann[0].frame_index + _ANNOTATION_WAIT_FRAMES <= self._latest_index
+            or len(self._pending_ann) > _MAX_PENDING_ANNOTATIONS  # frame indices that never grow
+        ):
             self._write_annotation(self._pending_ann.popleft())
         for recent in (self._recent_steps, self._recent_truth):
             if len(recent) > 32:

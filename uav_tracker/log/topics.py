@@ -15,6 +15,7 @@ CAMERA_ANNOTATIONS = "/camera/annotations"
 CAMERA_CALIBRATION = "/camera/calibration"
 GIMBAL_ATTITUDE = "/gimbal/attitude"
 GIMBAL_COMMAND = "/gimbal/command"
+CAMERA_MOUNT = "/camera/mount"
 EVENTS = "/events"
 CONTROLLER_STEP = "/controller/step"
 RUN_INFO = "/run/info"
@@ -132,3 +133,39 @@ RECORDER_STATS_SCHEMA: dict[str, Any] = {
 def schema_bytes(schema: dict[str, Any]) -> bytes:
     """A JSON schema as the bytes an MCAP Schema record holds."""
     return json.dumps(schema, separators=(",", ":")).encode()
+
+
+def find_value(info: Any, key: str) -> Any:
+    """The first value of ``key`` in a (nested) run-info mapping, depth-first; None when absent.
+
+    ``/run/info`` comes from several parts of a run (the controller, the SITL as
+    ``{"sitl": {"camera": {...}}}``), so readers look keys up wherever they are.
+    """
+    if isinstance(info, dict):
+        if key in info:
+            return info[key]
+        for v in info.values():
+            found = find_value(v, key)
+            if found is not None:
+                return found
+    return None
+
+
+def merge_run_info(infos: list[dict[str, Any]]) -> dict[str, Any]:
+    """All ``/run/info`` messages of a log in one mapping (later keys win, nested dicts kept)."""
+    merged: dict[str, Any] = {}
+    for info in infos:
+        if isinstance(info, dict):
+            merged.update(info)
+    return merged
+
+
+def size_value(info: dict[str, Any], width_key: str, height_key: str, pair_key: str) -> tuple[float, float] | None:
+    """``(w, h)`` from ``width_key``/``height_key`` or a ``[w, h]`` under ``pair_key``; None if absent."""
+    w, h = find_value(info, width_key), find_value(info, height_key)
+    if isinstance(w, int | float) and isinstance(h, int | float) and w > 0 and h > 0:
+        return float(w), float(h)
+    pair = find_value(info, pair_key)
+    if isinstance(pair, list | tuple) and len(pair) == 2 and all(isinstance(v, int | float) and v > 0 for v in pair):
+        return float(pair[0]), float(pair[1])
+    return None

@@ -64,15 +64,16 @@ def load_checkpoint(path: str | Path, *, map_location: str = "cpu", with_trainin
     try:
         with torch.serialization.safe_globals([torch.torch_version.TorchVersion]):
             blob = torch.load(path, map_location=map_location, weights_only=True)
-    except Exception as e:  # noqa: BLE001 - torch raises many types for corrupt files
+    except Exception as e:
         raise ModelError(f"{path}: cannot read checkpoint ({type(e).__name__}: {e})") from e
     if not isinstance(blob, dict) or blob.get("format") != FORMAT:
-        raise ModelError(f"{path}: not a C3Net checkpoint (format {blob.get('format') if isinstance(blob, dict) else '?'})")
+        fmt = blob.get("format") if isinstance(blob, dict) else type(blob).__name__
+        raise ModelError(f"{path}: not a C3Net checkpoint (format {fmt})")
     try:
         config = C3NetConfig.from_dict(blob["config"])
         model = C3Net(config)
         model.load_state_dict(blob["state_dict"])
-    except Exception as e:  # noqa: BLE001
+    except Exception as e:
         raise ModelError(f"{path}: checkpoint does not match its config ({e})") from e
     model.eval()
     return Checkpoint(

@@ -60,7 +60,7 @@ def explain(model: C3Net, image_bgr: np.ndarray, *, block: int | None = None,
     act_up = F.interpolate(act[:, None], size=(h, w), mode="bilinear", align_corners=False)[0, 0]
     disp = image_bgr if image_bgr.shape[:2] == (h, w) else _resize(image_bgr, (w, h))
     return Explanation(
-        image_bgr=disp, prediction=(float(out[0, 0]), float(out[0, 1])),
+        image_bgr=disp, prediction=(float(out[0, 0].detach()), float(out[0, 1].detach())),
         activity=act_up.detach().numpy().astype(np.float32),
         gradcam_x=cams[0].detach().numpy().astype(np.float32),
         gradcam_y=cams[1].detach().numpy().astype(np.float32),

@@ -91,7 +91,7 @@ class OnnxPredictor(Predictor):
         so.log_severity_level = 3
         try:
             self._session = ort.InferenceSession(str(self.path), so, providers=["CPUExecutionProvider"])
-        except Exception as e:  # noqa: BLE001 - onnxruntime raises its own exception types
+        except Exception as e:
             raise ModelError(f"{self.path}: cannot load ONNX model ({type(e).__name__}: {e})") from e
         inputs = self._session.get_inputs()
         if len(inputs) != 1:

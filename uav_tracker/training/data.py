@@ -60,7 +60,8 @@ class DataSpec:
     def name(self) -> str:
         if self.kind == "synthetic":
             return f"synthetic:{self.seed}"
-        rng = f"@{self.start or 0}:{'' if self.end is None else self.end}" if self.kind == "mot" else ""
+        ranged = self.kind == "mot" and (self.start is not None or self.end is not None)
+        rng = f"@{self.start or 0}:{'' if self.end is None else self.end}" if ranged else ""
         split = f"@{self.split}" if self.split else ""
         return f"{Path(self.path).name}{rng}{split}"
 
@@ -104,6 +105,8 @@ class SceneFrames:
     images: list[np.ndarray]
     targets: list[tuple[Target, ...]]
     plate: np.ndarray | None = None
+    plate_busy: np.ndarray | None = None
+    """HxW bool: where people stood in many frames (the median may still show them there)."""
 
     @property
     def size(self) -> tuple[int, int]:
@@ -138,6 +141,26 @@ def clean_plate(images: Sequence[np.ndarray], max_frames: int = 80) -> np.ndarra
     return np.median(stack, axis=0).astype(np.uint8)
 
 
+def busy_mask(targets: Sequence[Sequence[Target]], size: tuple[int, int], threshold: float = 0.25) -> np.ndarray:
+    """Pixels covered by an annotated box in more than ``threshold`` of the frames (HxW bool).
+
+    A person who stands still survives the temporal median, so clean-plate windows must avoid these.
+    """
+    w, h = size
+    f = 4
+    count = np.zeros((h // f + 1, w // f + 1), np.float32)
+    for boxes in targets:
+        m = np.zeros_like(count, dtype=bool)
+        for t in boxes:
+            x0, y0 = max(int(t.box.left // f), 0), max(int(t.box.top // f), 0)
+            x1, y1 = math.ceil(t.box.right / f), math.ceil(t.box.bottom / f)
+            m[y0:y1, x0:x1] = True
+        count += m
+    busy = count > threshold * max(len(targets), 1)
+    busy = cv2.dilate(busy.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
+    return cv2.resize(busy.astype(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST).astype(bool)
+
+
 def load_scene_frames(spec: DataSpec, *, with_plate: bool = True) -> SceneFrames:
     """Load the frames of a MOT or synthetic spec into memory."""
     from sitl.scenes import SceneSpec, open_scene
@@ -159,6 +182,7 @@ def load_scene_frames(spec: DataSpec, *, with_plate: bool = True) -> SceneFrames
     sf = SceneFrames(name=spec.name, images=images, targets=targets)
     if with_plate:
         sf.plate = clean_plate(images)
+        sf.plate_busy = busy_mask(targets, sf.size)
     log.info("%s: %d frames %dx%d, %d boxes", spec.name, len(images), *sf.size, sum(len(t) for t in targets))
     return sf
 
@@ -209,15 +233,15 @@ def cut_people(frames: SceneFrames, *, every: int = 4, min_height_px: float = 36
             grown = Box(b.left - 4, b.top - 4, b.width + 8, b.height + 8)
             if any(k != j and grown.intersection_area(o) > 0 for k, o in enumerate(boxes)):
                 continue
-            l, t = int(round(b.left)), int(round(b.top))
-            patch = img[t : t + int(round(b.height)), l : l + int(round(b.width))]
+            x0, y0 = round(b.left), round(b.top)
+            patch = img[y0 : y0 + round(b.height), x0 : x0 + round(b.width)]
             if patch.shape[0] < 8 or patch.shape[1] < 4:
                 continue
             alpha = feather_mask(patch.shape[1], patch.shape[0])
             if frames.plate is not None:
-                bg = frames.plate[t : t + patch.shape[0], l : l + patch.shape[1]]
+                bg = frames.plate[y0 : y0 + patch.shape[0], x0 : x0 + patch.shape[1]]
                 alpha = alpha * silhouette(patch, bg)
-                if float(alpha.mean()) < 0.08:
+                if float(alpha.mean()) < 0.25:
                     continue  # the person matches the background: no usable silhouette
             out.append(Cutout(patch=patch.copy(), alpha=alpha))
             if len(out) >= limit:
@@ -290,8 +314,10 @@ class SamplerConfig:
     """Fraction of non-empty samples built by copy-paste onto a clean plate."""
     plate_empty_fraction: float = 0.6
     """Fraction of empty samples taken from clean plates (the rest: empty windows of real frames)."""
-    window_scale_range: tuple[float, float] = (0.7, 1.6)
+    window_scale_range: tuple[float, float] = (0.5, 1.6)
     """Window width relative to 320 px (log-uniform): zoom in/out, labels stay exact."""
+    synthetic_share: float = 0.4
+    """Share of samples drawn from synthetic scenes when real scenes are present too."""
     hflip: float = 0.5
     photometric: PhotometricConfig = field(default_factory=PhotometricConfig)
     augment: bool = True
@@ -299,7 +325,7 @@ class SamplerConfig:
     def __post_init__(self) -> None:
         if any(w < 0 for w in self.category_weights) or sum(self.category_weights) <= 0:
             raise ConfigError(f"category_weights must be non-negative and not all 0: {self.category_weights}")
-        for name in ("paste_fraction", "plate_empty_fraction", "hflip"):
+        for name in ("paste_fraction", "plate_empty_fraction", "hflip", "synthetic_share"):
             v = getattr(self, name)
             if not 0.0 <= v <= 1.0:
                 raise ConfigError(f"{name}={v} must be in [0, 1]")
@@ -328,33 +354,49 @@ class WindowSampler:
         *,
         config: SamplerConfig | None = None,
         cutouts: Sequence[Cutout] = (),
-        plates: Sequence[np.ndarray] = (),
+        plates: Sequence[np.ndarray | tuple[np.ndarray, np.ndarray | None]] = (),
     ) -> None:
         self.config = config or SamplerConfig()
         self.scenes = list(scenes)
         self.fixed = list(fixed)
         self.cutouts = list(cutouts)
-        self.plates = list(plates) + [s.plate for s in self.scenes if s.plate is not None]
+        given = [p if isinstance(p, tuple) else (p, None) for p in plates]
+        self.plates = given + [(s.plate, s.plate_busy) for s in self.scenes if s.plate is not None]
         if not self.scenes and not self.fixed:
             raise ConfigError("no training data: give at least one scene or dataset")
         w = np.asarray(self.config.category_weights, np.float64)
         self._cat_p = w / w.sum()
+        self._source_p = self._source_weights()
+
+    def _source_weights(self) -> np.ndarray:
+        """Real and synthetic groups get ``1 - synthetic_share`` and ``synthetic_share`` (when both exist)."""
+        synth = [s.name.startswith("synthetic") for s in self.scenes] + [False] * len(self.fixed)
+        n_syn, n_real = sum(synth), len(synth) - sum(synth)
+        if n_syn == 0 or n_real == 0:
+            return np.full(len(synth), 1.0 / len(synth))
+        share = self.config.synthetic_share
+        return np.array([share / n_syn if s else (1.0 - share) / n_real for s in synth])
 
     def __call__(self, rng: np.random.Generator) -> Sample:
         cfg = self.config
-        n_sources = len(self.scenes) + len(self.fixed)
-        k = int(rng.integers(n_sources))
+        k = int(rng.choice(len(self._source_p), p=self._source_p))
         if k >= len(self.scenes):
             return self._fixed_sample(self.fixed[k - len(self.scenes)], rng)
         scene = self.scenes[k]
         cat = CATEGORIES[int(rng.choice(3, p=self._cat_p))]
         if cat == "empty" and self.plates and rng.random() < cfg.plate_empty_fraction:
-            plate = self.plates[int(rng.integers(len(self.plates)))]
-            image, targets, src = plate, (), "plate"
+            plate, busy = self.plates[int(rng.integers(len(self.plates)))]
+            got = self._plate_window(plate, busy, rng)
+            if got is not None:
+                return self._finish(got, np.zeros(2, np.float32), "empty", "plate", rng)
+            i = int(rng.integers(len(scene.images)))
+            image, targets, src = scene.images[i], scene.targets[i], scene.name
         elif cat != "empty" and self.cutouts and self.plates and rng.random() < cfg.paste_fraction:
-            plate = self.plates[int(rng.integers(len(self.plates)))]
-            n = 1 + int(rng.geometric(0.4)) - 1
-            image, targets = paste_people(plate, self.cutouts, rng, min(n, 8))
+            plate, _busy = self.plates[int(rng.integers(len(self.plates)))]
+            n = int(rng.geometric(0.4))
+            big = rng.random() < 0.25  # some people much closer than in the source scene
+            image, targets = paste_people(plate, self.cutouts, rng, min(n, 8),
+                                          scale_range=(1.4, 2.6) if big else (0.6, 1.5))
             src = "paste"
         else:
             i = int(rng.integers(len(scene.images)))
@@ -366,9 +408,9 @@ class WindowSampler:
     def _window_size(self, frame_wh: tuple[int, int], rng: np.random.Generator) -> tuple[int, int]:
         lo, hi = self.config.window_scale_range if self.config.augment else (1.0, 1.0)
         s = math.exp(rng.uniform(math.log(lo), math.log(hi))) if hi > lo else lo
-        ww = int(round(OUTPUT_SIZE[0] * s))
+        ww = round(OUTPUT_SIZE[0] * s)
         ww = min(ww, frame_wh[0], int(frame_wh[1] * 4 / 3))
-        wh = int(round(ww * 3 / 4))
+        wh = round(ww * 3 / 4)
         return max(ww, 16), max(wh, 12)
 
     def _window(
@@ -391,6 +433,20 @@ class WindowSampler:
         pitch, yaw, truth, got = best
         img = cam.render(image, pitch, yaw)
         return img, np.array([truth.label.x, truth.label.y], np.float32), got
+
+    def _plate_window(self, plate: np.ndarray, busy: np.ndarray | None, rng: np.random.Generator,
+                      tries: int = 12) -> np.ndarray | None:
+        """A window of the clean plate that avoids its busy pixels (None when none is found)."""
+        fw, fh = plate.shape[1], plate.shape[0]
+        ww, wh = self._window_size((fw, fh), rng)
+        cam = VirtualCamera((fw, fh), CameraConfig(window_size=(ww, wh), output_size=OUTPUT_SIZE))
+        for _ in range(tries):
+            cx, cy = self._propose_centre((), "empty", (fw, fh), (ww, wh), rng)
+            pitch, yaw = cam.angles_for_centre(cx, cy)
+            win = cam.window(pitch, yaw)
+            if busy is None or not busy[int(win.top) : int(win.bottom), int(win.left) : int(win.right)].any():
+                return cam.render(plate, pitch, yaw)
+        return None
 
     def _propose_centre(
         self, targets: tuple[Target, ...], cat: str, frame_wh: tuple[int, int], win_wh: tuple[int, int],
@@ -463,7 +519,11 @@ def build_sampler(
             fixed.append(load_dataset_dir(s))
         else:
             scenes.append(load_scene_frames(s))
-    plates = [load_scene_frames(s).plate for s in extra_plates]
+    plates = []
+    for s in extra_plates:
+        sf = load_scene_frames(s)
+        if sf.plate is not None:
+            plates.append((sf.plate, sf.plate_busy))
     cutouts: list[Cutout] = []
     if copy_paste:
         for sf in scenes:
@@ -471,5 +531,5 @@ def build_sampler(
                 continue
             cutouts += cut_people(sf)
     log.info("copy-paste: %d people cut out; %d clean plates", len(cutouts), len(plates) + len(scenes))
-    sampler = WindowSampler(scenes, fixed, config=config, cutouts=cutouts, plates=[p for p in plates if p is not None])
+    sampler = WindowSampler(scenes, fixed, config=config, cutouts=cutouts, plates=plates)
     return DataBundle(sampler=sampler, scenes=scenes, fixed=fixed, cutouts=len(cutouts), plates=len(sampler.plates))

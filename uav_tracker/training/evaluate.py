@@ -93,9 +93,15 @@ def evaluate(predictor: Predictor, spec: DataSpec, cfg: EvalConfig | None = None
     plate_imgs = []
     if sf.plate is not None and cfg.plate_windows:
         lim = cam.limits()
-        for _ in range(cfg.plate_windows):
+        for _ in range(cfg.plate_windows * 20):
+            if len(plate_imgs) >= cfg.plate_windows:
+                break
             pitch = float(rng.uniform(lim.pitch_min_deg, lim.pitch_max_deg))
             yaw = float(rng.uniform(lim.yaw_min_deg, lim.yaw_max_deg))
+            win = cam.window(pitch, yaw)
+            busy = sf.plate_busy
+            if busy is not None and busy[int(win.top) : int(win.bottom), int(win.left) : int(win.right)].any():
+                continue  # someone stood here long enough to survive the median
             plate_imgs.append(cam.render(sf.plate, pitch, yaw))
 
     def run(images: list[np.ndarray]) -> np.ndarray:

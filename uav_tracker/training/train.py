@@ -242,7 +242,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
 
     net: torch.nn.Module = model
     if distributed:
-        net = torch.nn.parallel.DistributedDataParallel(model, device_ids=[device.index] if device.type == "cuda" else None)
+        ids = [device.index] if device.type == "cuda" else None
+        net = torch.nn.parallel.DistributedDataParallel(model, device_ids=ids)
 
     sampler = EpochSampler(cfg.samples_per_epoch, rank, world)
     loader = DataLoader(

@@ -7,6 +7,7 @@ people in a shaded area are darker and cast no sun shadow.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -66,7 +67,7 @@ def _smoothstep(e0: float, e1: float, x: np.ndarray) -> np.ndarray:
 def _polyline_distance(px: np.ndarray, pz: np.ndarray, pts: np.ndarray) -> np.ndarray:
     """Distance (metres) from every ground point to a polyline."""
     best = np.full(px.shape, np.inf, np.float32)
-    for (ax, az), (bx, bz) in zip(pts[:-1], pts[1:]):
+    for (ax, az), (bx, bz) in itertools.pairwise(pts):
         dx, dz = bx - ax, bz - az
         ll = dx * dx + dz * dz + 1e-9
         t = np.clip(((px - ax) * dx + (pz - az) * dz) / ll, 0.0, 1.0)
@@ -110,13 +111,20 @@ def render_background(layout: Layout, rng: np.random.Generator) -> Background:
     grass_col = grass_col * (0.82 + 0.12 * n_mid + 0.12 * n_fine + 0.04 * grain)[..., None]
     albedo = grass_col
 
+    # distance fields are smooth: compute them on a 4x coarser grid and upsample
+    xq = cv2.resize(x, (w // 4, h // 4), interpolation=cv2.INTER_AREA)
+    zq = cv2.resize(z, (w // 4, h // 4), interpolation=cv2.INTER_AREA)
+
+    def dist(pts: np.ndarray) -> np.ndarray:
+        return cv2.resize(_polyline_distance(xq, zq, pts.astype(np.float32)), (w, h), interpolation=cv2.INTER_LINEAR)
+
     def lay(mask: np.ndarray, colour: np.ndarray) -> None:
         nonlocal albedo
         m = mask[..., None]
         albedo = albedo * (1 - m) + colour * m
 
     for wk in layout.walkways:
-        d = _polyline_distance(x, z, wk.points)
+        d = dist(wk.points)
         half = wk.width_m / 2.0
         edge = np.clip((half - d) / np.maximum(foot, 0.02) + 0.5, 0.0, 1.0)
         base = np.asarray(layout.asphalt_bgr if wk.kind == "asphalt" else layout.paving_bgr, np.float32)
@@ -144,7 +152,7 @@ def render_background(layout: Layout, rng: np.random.Generator) -> Background:
                 dd = b - a
                 nrm = np.array([-dd[1], dd[0]]) / (np.hypot(*dd) + 1e-9)
                 seg = np.stack([a + nrm * off, b + nrm * off])
-                dl = _polyline_distance(x, z, seg)
+                dl = dist(seg)
                 cov = np.clip((0.06 + foot / 2 - dl) / np.maximum(foot, 1e-3), 0, 1) * edge * 0.8
                 lay(cov, np.asarray((235, 235, 230), np.float32))
 
@@ -196,8 +204,13 @@ def render_background(layout: Layout, rng: np.random.Generator) -> Background:
 
 
 def _draw_building(
-    img: np.ndarray, depth: np.ndarray, layout: Layout, bd: Building, rng: np.random.Generator,
-    xs: np.ndarray, ys: np.ndarray,
+    img: np.ndarray,
+    depth: np.ndarray,
+    layout: Layout,
+    bd: Building,
+    rng: np.random.Generator,
+    xs: np.ndarray,
+    ys: np.ndarray,
 ) -> None:
     cam = layout.camera
     ppm = cam.px_per_m(bd.z_m)
@@ -205,8 +218,8 @@ def _draw_building(
     x1 = cam.width / 2 + bd.x1_m * ppm
     y_foot = cam.horizon_y + cam.height_m * ppm
     y_top = y_foot - bd.height_m * ppm
-    c0, c1 = max(int(math.floor(x0)), 0), min(int(math.ceil(x1)), cam.width)
-    r0, r1 = max(int(math.floor(y_top)), 0), min(int(math.ceil(y_foot)), cam.height)
+    c0, c1 = max(math.floor(x0), 0), min(math.ceil(x1), cam.width)
+    r0, r1 = max(math.floor(y_top), 0), min(math.ceil(y_foot), cam.height)
     if c0 >= c1 or r0 >= r1:
         return
     sl = (slice(r0, r1), slice(c0, c1))
@@ -216,7 +229,7 @@ def _draw_building(
     base = np.asarray(bd.colour_bgr, np.float32)
     lit = layout.lighting.gain_bgr
     sun = rng.uniform(0.65, 1.05)
-    col = np.broadcast_to(base, v.shape + (3,)).copy()
+    col = np.broadcast_to(base, (*v.shape, 3)).copy()
     col *= (0.94 + 0.06 * _smooth_noise(rng, v.shape, 6))[..., None]
     floor_m = rng.uniform(2.8, 3.6)
     bay_m = rng.uniform(1.8, 3.5)
@@ -246,8 +259,15 @@ def _ground_poly(layout: Layout, pts_m: list[tuple[float, float]]) -> np.ndarray
 def _prop_height_m(p: Prop) -> tuple[float, float]:
     """(height, width) in metres of a prop."""
     table = {
-        "pole": (5.5, 0.14), "sign": (2.6, 0.7), "bench": (0.85, 1.8), "bin": (0.95, 0.55), "bollard": (0.9, 0.2),
-        "cone": (0.7, 0.4), "tree": (6.0, 4.0), "van": (2.3, 4.8), "box": (1.3, 0.9),
+        "pole": (5.5, 0.14),
+        "sign": (2.6, 0.7),
+        "bench": (0.85, 1.8),
+        "bin": (0.95, 0.55),
+        "bollard": (0.9, 0.2),
+        "cone": (0.7, 0.4),
+        "tree": (6.0, 4.0),
+        "van": (2.3, 4.8),
+        "box": (1.3, 0.9),
     }
     hgt, wid = table[p.kind]
     return hgt * p.scale, wid * p.scale
@@ -264,15 +284,25 @@ def _prop_shadow(shade: np.ndarray, layout: Layout, p: Prop) -> None:
     half = wid / 2 if p.kind not in ("pole", "sign") else 0.07
     tip = (p.x_m + ca * length, p.z_m + sa * length)
     if p.kind == "tree":
-        trunk = [(p.x_m + nx * 0.15, p.z_m + nz * 0.15), (p.x_m - nx * 0.15, p.z_m - nz * 0.15),
-                 (tip[0] - nx * 0.15, tip[1] - nz * 0.15), (tip[0] + nx * 0.15, tip[1] + nz * 0.15)]
+        trunk = [
+            (p.x_m + nx * 0.15, p.z_m + nz * 0.15),
+            (p.x_m - nx * 0.15, p.z_m - nz * 0.15),
+            (tip[0] - nx * 0.15, tip[1] - nz * 0.15),
+            (tip[0] + nx * 0.15, tip[1] + nz * 0.15),
+        ]
         cv2.fillConvexPoly(shade, _ground_poly(layout, trunk).round().astype(np.int32), 1.0, AA)
         c = (p.x_m + ca * length * 0.8, p.z_m + sa * length * 0.8)
-        poly = [(c[0] + wid / 2 * math.cos(t), c[1] + wid / 2 * math.sin(t) * 0.9) for t in np.linspace(0, 2 * math.pi, 16)]
+        poly = [
+            (c[0] + wid / 2 * math.cos(t), c[1] + wid / 2 * math.sin(t) * 0.9) for t in np.linspace(0, 2 * math.pi, 16)
+        ]
         cv2.fillPoly(shade, [_ground_poly(layout, poly).round().astype(np.int32)], 0.85, AA)
         return
-    quad = [(p.x_m + nx * half, p.z_m + nz * half), (p.x_m - nx * half, p.z_m - nz * half),
-            (tip[0] - nx * half, tip[1] - nz * half), (tip[0] + nx * half, tip[1] + nz * half)]
+    quad = [
+        (p.x_m + nx * half, p.z_m + nz * half),
+        (p.x_m - nx * half, p.z_m - nz * half),
+        (tip[0] - nx * half, tip[1] - nz * half),
+        (tip[0] + nx * half, tip[1] + nz * half),
+    ]
     cv2.fillConvexPoly(shade, _ground_poly(layout, quad).round().astype(np.int32), 1.0, AA)
 
 
@@ -299,18 +329,18 @@ def _draw_prop(img: np.ndarray, depth: np.ndarray, layout: Layout, p: Prop, rng:
     mask = np.zeros(img.shape[:2], np.uint8)
 
     def rect(x0: float, y0: float, x1: float, y1: float, c: tuple[int, int, int]) -> None:
-        pt0, pt1 = (int(round(x0)), int(round(y0))), (int(round(x1)), int(round(y1)))
+        pt0, pt1 = (round(x0), round(y0)), (round(x1), round(y1))
         cv2.rectangle(canvas, pt0, pt1, c, -1)
         cv2.rectangle(mask, pt0, pt1, 255, -1)
 
     def line(x0: float, y0: float, x1: float, y1: float, c: tuple[int, int, int], t_m: float) -> None:
-        t = max(1, int(round(t_m * ppm)))
-        cv2.line(canvas, (int(round(x0)), int(round(y0))), (int(round(x1)), int(round(y1))), c, t, AA)
-        cv2.line(mask, (int(round(x0)), int(round(y0))), (int(round(x1)), int(round(y1))), 255, t, AA)
+        t = max(1, round(t_m * ppm))
+        cv2.line(canvas, (round(x0), round(y0)), (round(x1), round(y1)), c, t, AA)
+        cv2.line(mask, (round(x0), round(y0)), (round(x1), round(y1)), 255, t, AA)
 
     def circle(cx: float, cy: float, r: float, c: tuple[int, int, int]) -> None:
-        cv2.circle(canvas, (int(round(cx)), int(round(cy))), max(1, int(round(r))), c, -1, AA)
-        cv2.circle(mask, (int(round(cx)), int(round(cy))), max(1, int(round(r))), 255, -1, AA)
+        cv2.circle(canvas, (round(cx), round(cy)), max(1, round(r)), c, -1, AA)
+        cv2.circle(mask, (round(cx), round(cy)), max(1, round(r)), 255, -1, AA)
 
     top = y - hgt * ppm
     if p.kind == "pole":
@@ -356,8 +386,13 @@ def _draw_prop(img: np.ndarray, depth: np.ndarray, layout: Layout, p: Prop, rng:
     elif p.kind == "van":
         side = 1 if p.variant else -1
         rect(x - wid / 2 * ppm, top, x + wid / 2 * ppm, y - 0.3 * ppm, col)
-        rect(x + side * wid * 0.25 * ppm - 0.5 * ppm, top + 0.2 * ppm, x + side * wid * 0.45 * ppm, top + 0.9 * ppm,
-             _scaled((70, 60, 50), gain))
+        rect(
+            x + side * wid * 0.25 * ppm - 0.5 * ppm,
+            top + 0.2 * ppm,
+            x + side * wid * 0.45 * ppm,
+            top + 0.9 * ppm,
+            _scaled((70, 60, 50), gain),
+        )
         for wx in (-0.3, 0.3):
             circle(x + wx * wid * ppm, y - 0.3 * ppm, 0.33 * ppm, (25, 25, 25))
     else:  # box

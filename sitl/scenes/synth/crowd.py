@@ -7,7 +7,7 @@ any frame can be computed on its own, in any order, from the seed alone.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -17,9 +17,23 @@ ROUTE_POINTS = 24
 
 # Clothing palettes (BGR). PETS people mostly wear dark coats and jeans; some bright colours.
 TOPS = [
-    (25, 25, 28), (35, 30, 30), (60, 40, 30), (45, 45, 50), (80, 80, 85), (40, 50, 70), (30, 45, 40),
-    (110, 60, 30), (150, 150, 150), (40, 40, 150), (200, 200, 200), (60, 120, 200), (30, 180, 220),
-    (150, 90, 60), (90, 60, 110), (20, 20, 90), (130, 170, 190),
+    (25, 25, 28),
+    (35, 30, 30),
+    (60, 40, 30),
+    (45, 45, 50),
+    (80, 80, 85),
+    (40, 50, 70),
+    (30, 45, 40),
+    (110, 60, 30),
+    (150, 150, 150),
+    (40, 40, 150),
+    (200, 200, 200),
+    (60, 120, 200),
+    (30, 180, 220),
+    (150, 90, 60),
+    (90, 60, 110),
+    (20, 20, 90),
+    (130, 170, 190),
 ]
 TOP_W = np.array([10, 8, 6, 7, 4, 4, 3, 3, 2, 2, 2, 1, 1, 2, 1, 1, 2], float)
 BOTTOMS = [(110, 70, 40), (90, 60, 40), (30, 30, 30), (60, 60, 65), (120, 150, 170), (150, 150, 150), (70, 50, 40)]
@@ -45,6 +59,9 @@ class Appearance:
     bag_bgr: tuple[int, int, int]
     hat: bool
     stride_m: float  # length of a full gait cycle
+
+    palette: np.ndarray = field(compare=False, repr=False, default_factory=lambda: np.zeros((10, 3)))
+    """Rows: top, bottom, skin, hair, shoe, bag, top (dark), bottom (dark), top (lit), skin (dark)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -94,9 +111,9 @@ def random_look(rng: np.random.Generator) -> Appearance:
     child = rng.random() < 0.04
     height = rng.uniform(1.1, 1.45) if child else float(np.clip(rng.normal(1.72, 0.09), 1.5, 1.98))
     top = _pick(rng, TOPS, TOP_W)
-    jitter = lambda c, a=18: tuple(int(v) for v in np.clip(np.asarray(c) + rng.normal(0, a, 3), 0, 255))  # noqa: E731
+    jitter = lambda c, a=12: tuple(int(v) for v in np.clip(np.asarray(c) + rng.normal(0, a, 3), 0, 255))  # noqa: E731
     coat = rng.random() < 0.35
-    return Appearance(
+    look = Appearance(
         height_m=float(height),
         build=float(rng.uniform(0.85, 1.2)),
         top_bgr=jitter(top),
@@ -111,51 +128,52 @@ def random_look(rng: np.random.Generator) -> Appearance:
         hat=bool(rng.random() < 0.12),
         stride_m=float(rng.uniform(1.2, 1.6) * height / 1.72),
     )
+    cols = [look.top_bgr, look.bottom_bgr, look.skin_bgr, look.hair_bgr, look.shoe_bgr, look.bag_bgr]
+    return replace(look, palette=np.array([*cols, look.top_bgr, look.bottom_bgr, look.top_bgr, look.skin_bgr], float))
 
 
-def _quiet_mask(rng: np.random.Generator, n: int, fraction: float) -> np.ndarray:
-    """Frames (True) during which nobody arrives: random stretches covering ~``fraction`` of the time."""
-    quiet = np.zeros(n, bool)
-    if fraction <= 0 or n < 10:
-        return quiet
-    target = int(fraction * n)
-    while quiet.sum() < target:
-        length = int(rng.integers(40, 200))
-        start = int(rng.integers(0, n))
-        quiet[start : start + length] = True
-    return quiet
+CHUNK_FRAMES = 512
+"""Arrivals are drawn chunk by chunk with their own generator, so a longer scene starts identically."""
+
+
+def _slow_wave(params: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Sum of sinusoids ``amp * sin(2 pi t / period + phase)`` for rows ``(period, amp, phase)``."""
+    return sum(a * np.sin(2 * math.pi * t / p + ph) for p, a, ph in params)  # type: ignore[return-value]
 
 
 def make_agents(
-    rng: np.random.Generator, layout: Layout, frames: int, fps: float, mean_people: float,
-    quiet_fraction: float, group_fraction: float,
+    rng: np.random.Generator,
+    layout: Layout,
+    frames: int,
+    fps: float,
+    mean_people: float,
+    quiet_fraction: float,
+    group_fraction: float,
 ) -> list[Agent]:
-    """Draw all people of a sequence of ``frames`` frames (plus a warm-up so it starts populated)."""
+    """Draw all people of a sequence of ``frames`` frames (plus a warm-up so it starts populated).
+
+    The first ``n`` frames are the same for every ``frames >= n``.
+    """
     cam = layout.camera
     zn, zf = cam.z_near, cam.z_far
     warm = int(60 * fps)
-    total = frames + warm
     speed_mps = 1.3
     # frames a typical walker stays in view: the visible band is ~ (zf-zn) deep and ~2*half wide
     typical_len_m = 0.6 * (2 * cam.half_width_m((zn + zf) / 2) + (zf - zn))
     stay_frames = typical_len_m / speed_mps * fps
     per_arrival = 1.0 + group_fraction * 1.7
     rate = 1.9 * mean_people / max(stay_frames, 1.0) / per_arrival  # 1.9: calibrated over seeds 0-9
-    # density varies slowly: log-normal modulation from a few sinusoids
-    t = np.arange(total, dtype=float)
-    mod = np.zeros(total)
-    for _ in range(3):
-        period = rng.uniform(150, 900)
-        mod += rng.uniform(0.2, 0.5) * np.sin(2 * math.pi * t / period + rng.uniform(0, 2 * math.pi))
-    lam = rate * np.exp(mod) / np.exp(mod).mean()
-    quiet = _quiet_mask(rng, total, quiet_fraction)
-    quiet[:warm] = False
-    lam[quiet] = 0.0
-    arrivals = rng.poisson(lam)
+    # density varies slowly (log-normal modulation); "quiet" stretches with no arrivals at all
+    dens = np.array([(rng.uniform(150, 900), rng.uniform(0.2, 0.5), rng.uniform(0, 2 * math.pi)) for _ in range(3)])
+    qw = np.array([(rng.uniform(120, 700), rng.uniform(0.5, 1.0), rng.uniform(0, 2 * math.pi)) for _ in range(3)])
+    probe = _slow_wave(qw, np.arange(0, 20000, 3.0))
+    q_threshold = float(np.quantile(probe, quiet_fraction)) if quiet_fraction > 0 else -np.inf
+    norm = float(np.exp(_slow_wave(dens, np.arange(0, 20000, 3.0))).mean())
+    chunk_seed = int(rng.integers(2**62))
 
     sides = ["left", "right", "bottom", "top"]
 
-    def boundary(side: str) -> np.ndarray:
+    def boundary(rng: np.random.Generator, side: str) -> np.ndarray:
         if side in ("left", "right"):
             z = rng.uniform(zn, zf * 0.97)
             x = cam.half_width_m(z) + rng.uniform(1.0, 2.5)
@@ -168,53 +186,72 @@ def make_agents(
         z = zf + rng.uniform(1.0, 4.0)
         return np.array([rng.uniform(-0.9, 0.9) * cam.half_width_m(z), z])
 
-    def inside() -> np.ndarray:
+    def inside(rng: np.random.Generator) -> np.ndarray:
         z = rng.uniform(zn + 1.0, zf * 0.95)
         return np.array([rng.uniform(-0.85, 0.85) * cam.half_width_m(z), z])
 
     walk_weights = np.array([wk.width_m for wk in layout.walkways])
-    agents: list[Agent] = []
-    next_id = 1
-    for frame in np.nonzero(arrivals)[0]:
-        for _ in range(int(arrivals[frame])):
-            kind = rng.random()
-            stop = None
-            if kind < 0.6 and layout.walkways:
-                wk = _pick(rng, list(layout.walkways), walk_weights)
-                route = wk.points if rng.random() < 0.5 else wk.points[::-1]
-                spread = wk.width_m * 0.35
-            else:
-                a, b = rng.choice(sides, size=2, replace=False)
-                p0, p2 = boundary(str(a)), boundary(str(b))
-                route = bezier(p0, inside() if rng.random() < 0.6 else (p0 + p2) / 2, p2, n=ROUTE_POINTS)
-                spread = 0.5
-            cum = polyline_lengths(route)
-            if kind > 0.88:  # loiterer: stops somewhere on the way
-                stop = (rng.uniform(0.3, 0.7) * cum[-1], rng.uniform(5, 40) * fps)
-            size = 1
-            if rng.random() < group_fraction:
-                size = int(rng.choice([2, 2, 2, 3, 3, 4, 5]))
-            v = float(np.clip(rng.normal(speed_mps, 0.18), 0.7, 2.0)) / fps  # metres per frame
-            base_lat = float(rng.uniform(-spread, spread))
-            for k in range(size):
-                t0 = float(frame - warm) + (rng.uniform(0, 6) if k else 0.0)
-                lat = base_lat + (k - (size - 1) / 2) * rng.uniform(0.55, 0.8) if size > 1 else base_lat
-                lon = -rng.uniform(0, 1.2) * (k % 2) if size > 1 else 0.0
-                L = float(cum[-1])
-                if stop is None:
-                    kt = np.array([t0, t0 + L / v, t0 + L / v + 1, t0 + L / v + 2])
-                    ks = np.array([lon, L + lon, L + lon, L + lon])
+
+    def _chunk_agents(rng: np.random.Generator, t: np.ndarray, arrivals: np.ndarray, next_id: int) -> list[Agent]:
+        out: list[Agent] = []
+        for frame in np.nonzero(arrivals)[0]:
+            for _ in range(int(arrivals[frame])):
+                kind = rng.random()
+                stop = None
+                if kind < 0.6 and layout.walkways:
+                    wk = _pick(rng, list(layout.walkways), walk_weights)
+                    route = wk.points if rng.random() < 0.5 else wk.points[::-1]
+                    spread = wk.width_m * 0.35
                 else:
-                    s_stop, dur = stop
-                    kt = np.array([t0, t0 + s_stop / v, t0 + s_stop / v + dur, t0 + dur + L / v])
-                    ks = np.array([lon, s_stop + lon, s_stop + lon, L + lon])
-                agents.append(
-                    Agent(
-                        id=next_id, t0=float(kt[0]), t1=float(kt[-1]), route=route, cum=cum, knots_t=kt, knots_s=ks,
-                        lateral_m=float(lat), phase0=float(rng.uniform(0, 2 * math.pi)), look=random_look(rng),
+                    a, b = rng.choice(sides, size=2, replace=False)
+                    p0, p2 = boundary(rng, str(a)), boundary(rng, str(b))
+                    route = bezier(p0, inside(rng) if rng.random() < 0.6 else (p0 + p2) / 2, p2, n=ROUTE_POINTS)
+                    spread = 0.5
+                cum = polyline_lengths(route)
+                if kind > 0.88:  # loiterer: stops somewhere on the way
+                    stop = (rng.uniform(0.3, 0.7) * cum[-1], rng.uniform(5, 40) * fps)
+                size = 1
+                if rng.random() < group_fraction:
+                    size = int(rng.choice([2, 2, 2, 3, 3, 4, 5]))
+                v = float(np.clip(rng.normal(speed_mps, 0.18), 0.7, 2.0)) / fps  # metres per frame
+                base_lat = float(rng.uniform(-spread, spread))
+                for k in range(size):
+                    t0 = float(t[frame]) + (rng.uniform(0, 6) if k else 0.0)
+                    lat = base_lat + (k - (size - 1) / 2) * rng.uniform(0.55, 0.8) if size > 1 else base_lat
+                    lon = -rng.uniform(0, 1.2) * (k % 2) if size > 1 else 0.0
+                    length = float(cum[-1])
+                    if stop is None:
+                        kt = np.array([t0, t0 + length / v, t0 + length / v + 1, t0 + length / v + 2])
+                        ks = np.array([lon, length + lon, length + lon, length + lon])
+                    else:
+                        s_stop, dur = stop
+                        kt = np.array([t0, t0 + s_stop / v, t0 + s_stop / v + dur, t0 + dur + length / v])
+                        ks = np.array([lon, s_stop + lon, s_stop + lon, length + lon])
+                    out.append(
+                        Agent(
+                            id=next_id,
+                            t0=float(kt[0]),
+                            t1=float(kt[-1]),
+                            route=route,
+                            cum=cum,
+                            knots_t=kt,
+                            knots_s=ks,
+                            lateral_m=float(lat),
+                            phase0=float(rng.uniform(0, 2 * math.pi)),
+                            look=random_look(rng),
+                        )
                     )
-                )
-                next_id += 1
+                    next_id += 1
+        return out
+
+    agents: list[Agent] = []
+    for chunk in range(math.ceil((frames + warm) / CHUNK_FRAMES)):
+        crng = np.random.default_rng([chunk_seed, chunk])
+        t = np.arange(chunk * CHUNK_FRAMES, (chunk + 1) * CHUNK_FRAMES, dtype=float) - warm
+        lam = rate * np.exp(_slow_wave(dens, t)) / norm
+        lam[(_slow_wave(qw, t) < q_threshold) & (t >= 0)] = 0.0
+        arrivals = crng.poisson(lam)
+        agents.extend(_chunk_agents(crng, t, arrivals, chunk * 10000 + 1))
     return [a for a in agents if a.t1 >= 0 and a.t0 < frames]
 
 

@@ -154,7 +154,7 @@ def make_layout(rng: np.random.Generator, size: tuple[int, int]) -> Layout:
         strength, shadow_len, gain, ambient = rng.uniform(0.05, 0.25), rng.uniform(0.2, 0.6), 0.9, 0.8
         tint = (1.0, 1.0, 0.97)
     elif tod == "evening":
-        strength, shadow_len, gain, ambient = rng.uniform(0.35, 0.6), rng.uniform(1.5, 3.0), 0.75, 0.55
+        strength, shadow_len, gain, ambient = rng.uniform(0.35, 0.6), rng.uniform(1.5, 3.0), 0.9, 0.55
         tint = (0.85, 0.97, 1.12)
     elif tod == "bright":
         strength, shadow_len, gain, ambient = rng.uniform(0.4, 0.6), rng.uniform(0.6, 1.3), 1.15, 0.55
@@ -206,7 +206,13 @@ def make_layout(rng: np.random.Generator, size: tuple[int, int]) -> Layout:
     plaza = None
     if rng.random() < 0.6:
         p = inside_point()
-        plaza = (float(p[0]), float(p[1]), float(rng.uniform(5, 12)), float(rng.uniform(4, 9)), float(rng.uniform(0, math.pi)))
+        plaza = (
+            float(p[0]),
+            float(p[1]),
+            float(rng.uniform(5, 12)),
+            float(rng.uniform(4, 9)),
+            float(rng.uniform(0, math.pi)),
+        )
 
     # Buildings: façades at the far side, some columns left open.
     buildings: list[Building] = []
@@ -219,7 +225,10 @@ def make_layout(rng: np.random.Generator, size: tuple[int, int]) -> Layout:
             z = rng.uniform(zf * 0.55, zf * 0.95)
             buildings.append(
                 Building(
-                    x0_m=float(x), x1_m=float(x + span), z_m=float(z), height_m=float(rng.uniform(5.0, 16.0)),
+                    x0_m=float(x),
+                    x1_m=float(x + span),
+                    z_m=float(z),
+                    height_m=float(rng.uniform(5.0, 16.0)),
                     style=int(rng.integers(0, 3)),
                     colour_bgr=_jitter_bgr(rng, wall_colours[int(rng.integers(len(wall_colours)))], 0.08),
                 )
@@ -246,16 +255,35 @@ def make_layout(rng: np.random.Generator, size: tuple[int, int]) -> Layout:
             for j in range(int(rng.integers(2, 6))):
                 p = base + d / (np.hypot(*d) + 1e-9) * j * 1.6
                 if p[1] > 1.0:
-                    props.append(Prop(kind=kind, x_m=float(p[0]), z_m=float(p[1]), scale=1.0,
-                                      colour_bgr=(235, 235, 235) if kind == "bollard" else (0, 110, 240), variant=0))
+                    props.append(
+                        Prop(
+                            kind=kind,
+                            x_m=float(p[0]),
+                            z_m=float(p[1]),
+                            scale=1.0,
+                            colour_bgr=(235, 235, 235) if kind == "bollard" else (0, 110, 240),
+                            variant=0,
+                        )
+                    )
             continue
         palette = {
-            "pole": (190, 195, 200), "sign": (140, 110, 30), "bench": (50, 80, 110), "bin": (40, 70, 40),
-            "tree": (40, 80, 60), "van": (235, 235, 235), "box": (160, 160, 150),
+            "pole": (190, 195, 200),
+            "sign": (140, 110, 30),
+            "bench": (50, 80, 110),
+            "bin": (40, 70, 40),
+            "tree": (40, 80, 60),
+            "van": (235, 235, 235),
+            "box": (160, 160, 150),
         }
         props.append(
-            Prop(kind=kind, x_m=float(xm), z_m=float(z), scale=float(rng.uniform(0.85, 1.2)),
-                 colour_bgr=_jitter_bgr(rng, palette.get(kind, (128, 128, 128)), 0.15), variant=int(rng.integers(0, 3)))
+            Prop(
+                kind=kind,
+                x_m=float(xm),
+                z_m=float(z),
+                scale=float(rng.uniform(0.85, 1.2)),
+                colour_bgr=_jitter_bgr(rng, palette.get(kind, (128, 128, 128)), 0.15),
+                variant=int(rng.integers(0, 3)),
+            )
         )
 
     # Ground colours (albedo before lighting).

@@ -2,13 +2,16 @@
 
 A person is built from a few strokes around the foot point: legs (scissoring with the gait
 phase when seen from the side), torso or coat, arms swinging against the legs, head with
-hair, optional bag and hat. :func:`pose` returns the strokes and their bounding box; :func:`draw`
-paints them. Coordinates use OpenCV's fixed-point ``shift`` for sub-pixel placement.
+hair, optional bag and hat. The strokes are built once per (person, quantised pose) as a
+:class:`Template` in units of 1/100 of the person's height, then scaled, placed and coloured
+per frame (:func:`pose`), which is what makes rendering a crowd cheap. Coordinates use
+OpenCV's fixed-point ``shift`` for sub-pixel placement.
 """
 
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import cv2
@@ -21,147 +24,320 @@ ONE = 1 << SHIFT
 AA = cv2.LINE_AA
 LINE = cv2.LINE_8
 
+# palette rows (see Appearance.palette) and their brightness factors
+TOP, BOT, SKIN, HAIR, SHOE, BAG, TOP_DARK, BOT_DARK, TOP_LIT, SKIN_DARK, HAT = range(11)
+_PALETTE_K = np.array([1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.7, 0.75, 1.25, 0.8, 1.0])[:, None]
+_HAT_BGR = (40.0, 40.0, 45.0)
+LINE_OP, POLY_OP, DISC_OP = 0, 1, 2
+
+
+@dataclass(frozen=True, slots=True)
+class Template:
+    """Strokes of one pose in units of height/100, foot at the origin."""
+
+    kinds: tuple[int, ...]
+    colours: tuple[int, ...]
+    starts: tuple[int, ...]  # first point of each stroke in ``pts``
+    ends: tuple[int, ...]
+    sizes: np.ndarray  # per stroke: line thickness or disc radius (units); 0 for polygons
+    pts: np.ndarray  # (M, 2) float
+    pt_stroke: np.ndarray  # (M,) stroke index of each point
+    top_y: float
+    kinds_arr: np.ndarray  # (S,) stroke kinds
+    pt_kind: np.ndarray  # (M,) kind of each point's stroke
+    pt_size: np.ndarray  # (M,) size of each point's stroke
+
 
 @dataclass(slots=True)
 class Pose:
-    """Strokes of one person in drawing order and their extent ``(left, top, right, bottom)``."""
+    """A template placed in the frame: ``extent = (left, top, right, bottom)`` in pixels."""
 
-    ops: list[tuple]  # (0, p0, p1, colour, thickness) line; (1, points, colour) polygon; (2, c, r, colour) disc
+    template: Template
+    pts_fixed: np.ndarray  # (M, 2) int32, fixed point
+    pts_list: list[list[int]]
+    thick: list[int]  # per stroke: line thickness px, or disc radius in fixed point
+    colours: list[tuple[int, int, int]]
     extent: tuple[float, float, float, float]
 
 
-def _shade(c: tuple[int, int, int], k: float) -> tuple[int, int, int]:
-    return (min(255, int(c[0] * k)), min(255, int(c[1] * k)), min(255, int(c[2] * k)))
-
-
-def pose(
-    look: Appearance, foot_x: float, foot_y: float, h_px: float, heading_img: tuple[float, float],
-    walking: float, phase: float, light_bgr: tuple[float, float, float],
-) -> Pose:
-    """The strokes of a person of ``h_px`` pixels standing at ``(foot_x, foot_y)``.
-
-    ``heading_img`` is the walking direction in the image (x right, y down, unit or zero);
-    ``walking`` in [0, 1] scales the gait; ``light_bgr`` multiplies every colour.
-    """
-    u = h_px / 100.0
-    hx, hy = heading_img
-    side = min(1.0, abs(hx) * 1.3)  # 1 = seen in profile, 0 = walking towards / away from the camera
-    dirx = 1.0 if hx >= 0 else -1.0
-    away = hy < -0.3  # walking away: we see the back of the head
-    swing = walking * math.sin(phase)
+def build_template(
+    look: Appearance, side: float, dirx: float, away: bool, swing: float, lit_side: float, detailed: bool
+) -> Template:
+    """The strokes of ``look`` in a pose, in units of height/100 with the foot at (0, 0)."""
+    u = 1.0
+    foot_x = foot_y = 0.0
     b = look.build
+    kinds: list[int] = []
+    colours: list[int] = []
+    starts: list[int] = []
+    ends: list[int] = []
+    sizes: list[float] = []
+    pts: list[tuple[float, float]] = []
 
-    lb, lg, lr = light_bgr
-
-    def col(c: tuple[int, int, int], k: float = 1.0) -> tuple[int, int, int]:
-        return (min(255, int(c[0] * lb * k)), min(255, int(c[1] * lg * k)), min(255, int(c[2] * lr * k)))
-
-    top_c, bot_c = col(look.top_bgr), col(look.bottom_bgr)
-    skin_c, hair_c, shoe_c = col(look.skin_bgr), col(look.hair_bgr), col(look.shoe_bgr)
-
-    r_head = 6.3 * u
-    head_y = foot_y - h_px + r_head
-    sh_y = foot_y - 81 * u
-    hip_y = foot_y - 49 * u
-    sh_half = (13.5 - 4.5 * side) * b * u
-    hip_half = (9.5 - 2.5 * side) * b * u
-    leg_t = max(1.0, 8.8 * b * u * (1.15 if look.skirt else 1.0))
-    arm_t = max(1.0, 6.0 * b * u)
-
-    ops: list[tuple] = []
-    ex: list[float] = []  # x of every drawn extreme point
-    ey: list[float] = []
+    def add(kind: int, points: list[tuple[float, float]], size: float, colour: int) -> None:
+        kinds.append(kind)
+        colours.append(colour)
+        starts.append(len(pts))
+        pts.extend(points)
+        ends.append(len(pts))
+        sizes.append(size)
 
     def L(x0, y0, x1, y1, t, c):  # type: ignore[no-untyped-def]  # noqa: N802
-        t = max(1, round(t))
-        rr = t / 2.0
-        ex.extend((x0 - rr, x0 + rr, x1 - rr, x1 + rr))
-        ey.extend((y0 - rr, y0 + rr, y1 - rr, y1 + rr))
-        ops.append((0, (int(x0 * ONE), int(y0 * ONE)), (int(x1 * ONE), int(y1 * ONE)), c, int(t)))
+        add(LINE_OP, [(x0, y0), (x1, y1)], t, c)
 
-    def P(pts, c):  # type: ignore[no-untyped-def]  # noqa: N802
-        for q in pts:
-            ex.append(q[0])
-            ey.append(q[1])
-        ops.append((1, np.array([(int(q[0] * ONE), int(q[1] * ONE)) for q in pts], np.int32), c))
+    def P(points, c):  # type: ignore[no-untyped-def]  # noqa: N802
+        add(POLY_OP, list(points), 0.0, c)
 
     def C(x, y, r, c):  # type: ignore[no-untyped-def]  # noqa: N802
-        ex.extend((x - r, x + r))
-        ey.extend((y - r, y + r))
-        ops.append((2, (int(x * ONE), int(y * ONE)), max(1, int(r * ONE)), c))
+        add(DISC_OP, [(x, y)], r, c)
 
-    # legs: profile -> scissor along x; frontal -> feet apart, small vertical offset
-    stride = 15.0 * u * side
-    leg_dx = (hip_half * 0.55) * (1 - side)
-    feet = []
-    for k, sgn in enumerate((1.0, -1.0)):
-        fx = foot_x + sgn * leg_dx + sgn * swing * stride * dirx
-        fy = foot_y - (1 - side) * (2.0 * u) * max(0.0, sgn * swing) - side * 1.2 * u * abs(swing) * (k == 0)
-        feet.append((fx, fy))
-    back_leg = 0 if swing * dirx < 0 else 1
-    arm_swing = -swing * 11.0 * u * side
-    hand_y = foot_y - 45 * u
-    # far arm first (behind the body)
-    sh_x_far = foot_x - dirx * sh_half * 0.2 if side > 0.5 else foot_x - sh_half * 0.9
-    far_hand_x = sh_x_far - arm_swing * dirx if side > 0.5 else sh_x_far - 1.5 * u
-    L(sh_x_far, sh_y + 2 * u, far_hand_x, hand_y, arm_t, col(look.top_bgr, 0.75))
+    r_head = 6.0 * u
+    head_y = foot_y - 100.0 + r_head
+    sh_y = foot_y - 82.0 * u
+    hip_y = foot_y - 48.0 * u
+    sh_half = (12.5 - 4.5 * side) * b * u
+    hip_half = (9.0 - 2.5 * side) * b * u
+    leg_t = 7.2 * b * (1.15 if look.skirt else 1.0)
+    arm_t = 5.2 * b
+    lean = dirx * side * 1.5 * u
+    thigh, shin = 24.0 * u, 22.5 * u
+
+    # --- legs: two segments each; in profile they scissor and the trailing knee bends
+    legs = []
+    for sgn in (1.0, -1.0):
+        hx0 = foot_x + sgn * hip_half * 0.45 * (1 - 0.7 * side)
+        th = sgn * swing * 0.42 * side
+        bend = 0.55 * max(0.0, -sgn * swing) * side
+        kx = hx0 + math.sin(th) * thigh * dirx
+        ky = hip_y + math.cos(th) * thigh
+        ax = kx + math.sin(th - bend) * shin * dirx
+        ay = ky + math.cos(th - bend) * shin
+        if side < 0.6:  # frontal: one foot lifted a little, knees slightly apart
+            lift = (1 - side) * 2.5 * u * max(0.0, sgn * swing)
+            ax, ay = hx0 + sgn * 0.8 * u, foot_y - 2.0 * u - lift
+            kx = hx0 + sgn * 0.6 * u
+        legs.append((hx0, kx, ky, ax, ay, sgn * swing * dirx))
+    legs.sort(key=lambda g: g[5])  # trailing leg first
+    for k, (hx0, kx, ky, ax, ay, _) in enumerate(legs):
+        c = BOT_DARK if (k == 0 and side > 0.4) else BOT
+        L(hx0, hip_y, kx, ky, leg_t, c)
+        L(kx, ky, ax, ay, leg_t * 0.92, c)
+        if side > 0.4:
+            L(ax - dirx * 1.0 * u, ay + 1.0 * u, ax + dirx * 3.8 * u, ay + 1.2 * u, 2.8 * u, SHOE)
+        elif detailed:
+            L(ax, ay + 0.5 * u, ax, ay + 1.6 * u, 3.4 * u, SHOE)
+
+    # --- far arm (behind the body in profile)
+    def arm(sx: float, phase_sign: float, colour: int) -> tuple[float, float]:
+        a = phase_sign * swing * 0.55 * side
+        ex_ = sx + math.sin(a) * 16.0 * u * dirx
+        ey_ = sh_y + 3.0 * u + math.cos(a) * 16.0 * u
+        fa = a + 0.35 * side * max(0.0, phase_sign * swing)
+        hx_ = ex_ + math.sin(fa) * 15.0 * u * dirx
+        hy_ = ey_ + math.cos(fa) * 15.0 * u
+        if side < 0.6:  # frontal: arms hang beside the body
+            out = 1.0 if sx > foot_x else -1.0
+            ex_, ey_ = sx + out * 1.2 * u, sh_y + 19.0 * u
+            hx_, hy_ = sx + out * 1.6 * u, sh_y + 35.0 * u
+        L(sx, sh_y + 3.0 * u, ex_, ey_, arm_t, colour)
+        L(ex_, ey_, hx_, hy_, arm_t * 0.9, colour)
+        return hx_, hy_
+
+    if side > 0.6:
+        far_sx, near_sx = foot_x + lean - dirx * sh_half * 0.25, foot_x + lean + dirx * sh_half * 0.15
+    else:
+        far_sx, near_sx = foot_x - sh_half + arm_t * 0.4, foot_x + sh_half - arm_t * 0.4
+    hand = arm(far_sx, 1.0, TOP_DARK)
+    if detailed:
+        C(hand[0], hand[1] + 0.8 * u, arm_t * 0.45, SKIN_DARK)
     if look.bag == 1 and side > 0.4:  # backpack behind the torso
-        bx = foot_x - dirx * (sh_half + 3.5 * u)
-        P([(bx - 4 * u, sh_y + 2 * u), (bx + 4 * u, sh_y + 2 * u), (bx + 4 * u, sh_y + 24 * u), (bx - 4 * u, sh_y + 24 * u)],
-          col(look.bag_bgr))
-    for k in (back_leg, 1 - back_leg):
-        fx, fy = feet[k]
-        hx0 = foot_x + (1 if k == 0 else -1) * hip_half * 0.45
-        kshade = 0.8 if (k == back_leg and side > 0.4) else 1.0
-        L(hx0, hip_y, fx, fy - 2.0 * u, leg_t, _shade(bot_c, kshade))
-        L(fx - dirx * 1.0 * u * side, fy - 1.2 * u, fx + dirx * 3.5 * u * side, fy - 1.0 * u, max(1.0, 3.0 * u), shoe_c)
-    # torso / coat
-    bottom_y = hip_y + 4 * u + look.coat_len * h_px
+        bx = foot_x - dirx * (sh_half + 3.0 * u)
+        P(
+            [
+                (bx - 4 * u, sh_y + 2 * u),
+                (bx + 4 * u, sh_y + 2 * u),
+                (bx + 4 * u, sh_y + 24 * u),
+                (bx - 4 * u, sh_y + 24 * u),
+            ],
+            BAG,
+        )
+
+    # --- torso / coat (sloped shoulders), with a shaded and a lit side
+    bottom_y = hip_y + 5 * u + look.coat_len * 100.0
     flare = 1.0 + (0.25 if look.coat_len > 0 else 0.0)
     if look.skirt:
         bottom_y = hip_y + 18 * u
         flare = 1.5
-    lean = dirx * side * 1.5 * u
-    P([(foot_x - sh_half + lean, sh_y), (foot_x + sh_half + lean, sh_y),
-       (foot_x + hip_half * flare, bottom_y), (foot_x - hip_half * flare, bottom_y)],
-      top_c if not look.skirt else top_c)
-    # shaded side of the torso
-    P([(foot_x + sh_half * 0.35 + lean, sh_y), (foot_x + sh_half + lean, sh_y),
-       (foot_x + hip_half * flare, bottom_y), (foot_x + hip_half * flare * 0.35, bottom_y)], _shade(top_c, 0.78))
+    cx = foot_x + lean
+    torso = [
+        (cx - sh_half * 0.5, sh_y - 2.0 * u),
+        (cx + sh_half * 0.5, sh_y - 2.0 * u),
+        (cx + sh_half, sh_y + 3.0 * u),
+        (foot_x + hip_half * flare, bottom_y),
+        (foot_x - hip_half * flare, bottom_y),
+        (cx - sh_half, sh_y + 3.0 * u),
+    ]
+    P(torso, TOP)
+    if lit_side != 0.0 and detailed:
+        s_ = -lit_side  # shaded side
+        P(
+            [
+                (cx + s_ * sh_half * 0.3, sh_y - 1.0 * u),
+                (cx + s_ * sh_half, sh_y + 3.0 * u),
+                (foot_x + s_ * hip_half * flare, bottom_y),
+                (foot_x + s_ * hip_half * flare * 0.3, bottom_y),
+            ],
+            TOP_DARK,
+        )
+        L(
+            cx + lit_side * sh_half * 0.8,
+            sh_y + 3.5 * u,
+            foot_x + lit_side * hip_half * flare * 0.85,
+            bottom_y - 1.5 * u,
+            2.0 * u,
+            TOP_LIT,
+        )
     if look.bag == 2:
         bx = foot_x + (-dirx if side > 0.5 else 1.0) * (hip_half + 2.5 * u)
-        P([(bx - 3 * u, hip_y - 2 * u), (bx + 3 * u, hip_y - 2 * u), (bx + 3.5 * u, hip_y + 8 * u), (bx - 3.5 * u, hip_y + 8 * u)],
-          col(look.bag_bgr))
-    # near arm
-    sh_x_near = foot_x + dirx * sh_half * 0.2 if side > 0.5 else foot_x + sh_half * 0.9
-    hand_x = sh_x_near + arm_swing * dirx if side > 0.5 else sh_x_near + 1.5 * u
-    L(sh_x_near, sh_y + 2 * u, hand_x, hand_y, arm_t, top_c)
-    C(hand_x, hand_y + 1.0 * u, max(0.8, arm_t * 0.45), skin_c)
-    # neck + head
-    L(foot_x + lean, sh_y + 1.0 * u, foot_x + lean, head_y + r_head * 0.6, max(1.0, 4.0 * u), skin_c)
-    head_x = foot_x + lean * 1.3
-    C(head_x, head_y, r_head, hair_c)
+        P(
+            [
+                (bx - 3 * u, hip_y - 2 * u),
+                (bx + 3 * u, hip_y - 2 * u),
+                (bx + 3.5 * u, hip_y + 8 * u),
+                (bx - 3.5 * u, hip_y + 8 * u),
+            ],
+            BAG,
+        )
+
+    # --- near arm, hand
+    hand = arm(near_sx, -1.0, TOP)
+    if detailed:
+        C(hand[0], hand[1] + 0.8 * u, arm_t * 0.45, SKIN)
+
+    # --- neck + head with hair, face unless seen from behind, sometimes a hat
+    L(cx, sh_y - 1.0 * u, cx + lean * 0.2, head_y + r_head * 0.7, 4.5 * u, SKIN)
+    head_x = cx + lean * 0.3
+    C(head_x, head_y, r_head, HAIR)
     if not away:
-        fx = head_x + dirx * side * r_head * 0.3
-        C(fx, head_y + r_head * 0.25, r_head * 0.78, skin_c)
+        if side > 0.6:
+            C(head_x + dirx * r_head * 0.35, head_y + r_head * 0.2, r_head * 0.68, SKIN)
+        else:
+            C(head_x, head_y + r_head * 0.28, r_head * 0.72, SKIN)
     top_y = head_y - r_head
     if look.hat:
-        P([(head_x - r_head * 1.05, head_y - r_head * 0.3), (head_x + r_head * 1.05, head_y - r_head * 0.3),
-           (head_x + r_head * 0.8, head_y - r_head * 1.25), (head_x - r_head * 0.8, head_y - r_head * 1.25)],
-          col((40, 40, 45)))
+        P(
+            [
+                (head_x - r_head * 1.05, head_y - r_head * 0.3),
+                (head_x + r_head * 1.05, head_y - r_head * 0.3),
+                (head_x + r_head * 0.8, head_y - r_head * 1.25),
+                (head_x - r_head * 0.8, head_y - r_head * 1.25),
+            ],
+            HAT,
+        )
         top_y = head_y - r_head * 1.25
 
-    ey.append(top_y)
-    return Pose(ops=ops, extent=(min(ex), min(ey), max(ex), max(ey)))
+    pt_stroke = np.repeat(np.arange(len(kinds)), np.array(ends) - np.array(starts))
+    kinds_arr = np.array(kinds)
+    sizes_arr = np.array(sizes, float)
+    return Template(
+        kinds=tuple(kinds), colours=tuple(colours), starts=tuple(starts), ends=tuple(ends),
+        sizes=sizes_arr, pts=np.array(pts, float), pt_stroke=pt_stroke, top_y=float(top_y),
+        kinds_arr=kinds_arr, pt_kind=kinds_arr[pt_stroke], pt_size=sizes_arr[pt_stroke],
+    )
+
+
+def pose_key(heading_img: tuple[float, float], walking: float, phase: float, lit_side: float, h_px: float) -> tuple:
+    """Quantised pose: (side, dirx, away, swing, lit_side, detailed)."""
+    hx, hy = heading_img
+    side = round(min(1.0, abs(hx) * 1.3) * 4) / 4  # 1 = profile, 0 = walking towards / away from the camera
+    dirx = 1.0 if hx >= 0 else -1.0
+    away = hy < -0.3  # walking away: we see the back of the head
+    swing = round(walking * math.sin(phase) * 8) / 8
+    return (side, dirx, away, swing, lit_side, h_px >= 55.0)
+
+
+class TemplateCache:
+    """LRU cache of templates keyed by (person id, quantised pose)."""
+
+    def __init__(self, maxsize: int = 20000) -> None:
+        self._d: OrderedDict[tuple, Template] = OrderedDict()
+        self.maxsize = maxsize
+
+    def get(self, person_id: int, look: Appearance, key: tuple) -> Template:
+        k = (person_id, *key)
+        t = self._d.get(k)
+        if t is None:
+            t = build_template(look, *key)
+            self._d[k] = t
+            if len(self._d) > self.maxsize:
+                self._d.popitem(last=False)
+        return t
+
+
+def place(
+    templates: list[Template], palettes: list[np.ndarray], feet: np.ndarray, h_px: np.ndarray, light_bgr: np.ndarray
+) -> list[Pose]:
+    """Place everyone at once: templates scaled to ``h_px`` at ``feet`` (N, 2), colours times ``light_bgr`` (N, 3)."""
+    n = len(templates)
+    if n == 0:
+        return []
+    u = h_px / 100.0
+    npts = np.array([len(t.pts) for t in templates])
+    nstr = np.array([len(t.kinds) for t in templates])
+    pstart = np.concatenate([[0], np.cumsum(npts)[:-1]])
+    sstart = np.concatenate([[0], np.cumsum(nstr)[:-1]])
+    u_pt = np.repeat(u, npts)
+    px = np.concatenate([t.pts for t in templates]) * u_pt[:, None] + np.repeat(feet, npts, axis=0)
+    kind = np.concatenate([t.pt_kind for t in templates])
+    size = np.concatenate([t.pt_size for t in templates]) * u_pt
+    # lines: integer thickness >= 1 px (extends half of it); discs: radius >= 0.8 px; polygons: 0
+    r = np.where(kind == LINE_OP, np.maximum(np.floor(size + 0.5), 1.0) / 2.0,
+                 np.where(kind == DISC_OP, np.maximum(size, 0.8), 0.0))
+    left = np.minimum.reduceat(px[:, 0] - r, pstart)
+    right = np.maximum.reduceat(px[:, 0] + r, pstart)
+    top = np.minimum(np.minimum.reduceat(px[:, 1] - r, pstart), feet[:, 1] + np.array([t.top_y for t in templates]) * u)
+    bottom = np.maximum.reduceat(px[:, 1] + r, pstart)
+    fixed = (px * ONE).astype(np.int32)
+    fixed_list = fixed.tolist()
+    skind = np.concatenate([t.kinds_arr for t in templates])
+    ssize = np.concatenate([t.sizes for t in templates]) * np.repeat(u, nstr)
+    thick = np.where(skind == LINE_OP, np.maximum(np.floor(ssize + 0.5), 1.0), np.maximum(ssize, 0.8) * ONE)
+    thick_list = thick.astype(np.int32).tolist()
+    pal = np.stack(palettes) * light_bgr[:, None, :] * _PALETTE_K[None]
+    cols = np.minimum(pal, 255.0).astype(np.int32).tolist()
+    ext = np.stack([left, top, right, bottom], axis=1).tolist()
+    out = []
+    for i, t in enumerate(templates):
+        p0, s0 = int(pstart[i]), int(sstart[i])
+        ci = cols[i]
+        out.append(
+            Pose(
+                template=t,
+                pts_fixed=fixed[p0 : p0 + len(t.pts)],
+                pts_list=fixed_list[p0 : p0 + len(t.pts)],
+                thick=thick_list[s0 : s0 + len(t.kinds)],
+                colours=[tuple(ci[c]) for c in t.colours],  # type: ignore[misc]
+                extent=tuple(ext[i]),  # type: ignore[arg-type]
+            )
+        )
+    return out
+
+
+def palette_with_hat(look: Appearance) -> np.ndarray:
+    """The person's palette rows plus the hat colour (row HAT)."""
+    return np.vstack([look.palette, _HAT_BGR])
 
 
 def draw(img: np.ndarray, p: Pose) -> None:
-    """Paint the strokes of ``p`` into ``img`` (the frame is blurred afterwards, so only discs are anti-aliased)."""
-    for op in p.ops:
-        kind = op[0]
-        if kind == 0:
-            cv2.line(img, op[1], op[2], op[3], op[4], LINE, SHIFT)
-        elif kind == 1:
-            cv2.fillConvexPoly(img, op[1], op[2], LINE, SHIFT)
+    """Paint ``p`` into ``img`` (the frame is blurred afterwards, so only discs are anti-aliased)."""
+    t = p.template
+    pts = p.pts_fixed
+    pl = p.pts_list
+    for i, kind in enumerate(t.kinds):
+        s = t.starts[i]
+        if kind == LINE_OP:
+            cv2.line(img, pl[s], pl[s + 1], p.colours[i], p.thick[i], LINE, SHIFT)
+        elif kind == POLY_OP:
+            cv2.fillConvexPoly(img, pts[s : t.ends[i]], p.colours[i], LINE, SHIFT)
         else:
-            cv2.circle(img, op[1], op[2], op[3], -1, AA, SHIFT)
+            cv2.circle(img, pl[s], p.thick[i], p.colours[i], -1, AA, SHIFT)

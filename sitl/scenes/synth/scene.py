@@ -51,6 +51,8 @@ class SyntheticScene(Scene):
             r_crowd, self.layout, cfg.frames, cfg.fps, cfg.mean_people, cfg.quiet_fraction, cfg.group_fraction
         )
         self._crowd = Crowd(self.agents)
+        self._templates = person.TemplateCache()
+        self._palettes: dict[int, np.ndarray] = {}
         self._not_ground = np.where(np.isinf(self.background.depth_m), 0, 255).astype(np.uint8)
         self._static_sum = cv2.integral((self._not_ground > 0).astype(np.uint8))  # for "any prop here?" in O(1)
         w, h = cfg.size
@@ -95,9 +97,7 @@ class SyntheticScene(Scene):
         self._check_index(index)
         got = self._targets.get(index)
         if got is None:
-            got = tuple(
-                Target(p.agent.id, _box(p.pose.extent)) for p in self._people(index) if p.annotated
-            )
+            got = tuple(Target(p.agent.id, _box(p.pose.extent)) for p in self._people(index) if p.annotated)
             self._targets[index] = got
         return got
 
@@ -115,6 +115,11 @@ class SyntheticScene(Scene):
         idx, xs, zs, hxs, hzs, speeds, arcs = self._crowd.at(t)
         out: list[_Placed] = []
         fps = self.config.fps
+        # light comes from opposite the shadows: which side of a person is lit in the image
+        sx = math.cos(lt.sun_az_rad)
+        lit_side = 0.0 if lt.shadow_strength < 0.15 or abs(sx) < 0.2 else (-1.0 if sx > 0 else 1.0)
+        gain = np.asarray(lt.gain_bgr)
+        cand: list[tuple] = []
         for k in range(len(idx)):
             a = self.agents[int(idx[k])]
             x, z, hx, hz = float(xs[k]), float(zs[k]), float(hxs[k]), float(hzs[k])
@@ -122,8 +127,8 @@ class SyntheticScene(Scene):
                 continue
             fx, fy = cam.project(x, z)
             h_px = a.look.height_m * cam.px_per_m(z)
-            if fy - h_px > h or fx < -h_px or fx > w + h_px:
-                continue
+            if fy < -0.05 * h_px or fy - h_px > h or fx < -0.5 * h_px or fx > w + 0.5 * h_px:
+                continue  # entirely outside the frame
             ax, ay = cam.project(x + hx * 0.5, z + hz * 0.5)
             vx, vy = ax - fx, ay - fy
             n = math.hypot(vx, vy) or 1.0
@@ -131,18 +136,25 @@ class SyntheticScene(Scene):
             phase = a.phase0 + 2.0 * math.pi * float(arcs[k]) / a.look.stride_m
             yi, xi = int(min(max(fy, 0), h - 1)), int(min(max(fx, 0), w - 1))
             light = float(bg.light[yi, xi])
-            k_light = (0.25 + 0.75 * light) * 1.05
-            gb, gg, gr = lt.gain_bgr
-            pz = person.pose(a.look, fx, fy, h_px, (vx / n, vy / n), walking, phase, (gb * k_light, gg * k_light, gr * k_light))
-            l, tp, r, b = pz.extent
-            area = (r - l) * (b - tp)
-            inside = max(0.0, min(r, w) - max(l, 0)) * max(0.0, min(b, h) - max(tp, 0))
+            key = person.pose_key((vx / n, vy / n), walking, phase, lit_side if light > 0.8 else 0.0, h_px)
+            cand.append((a, x, z, fx, fy, h_px, light, self._templates.get(a.id, a.look, key)))
+        poses = person.place(
+            [c[7] for c in cand],
+            [self._palettes.setdefault(c[0].id, person.palette_with_hat(c[0].look)) for c in cand],
+            np.array([(c[3], c[4]) for c in cand], float).reshape(-1, 2),
+            np.array([c[5] for c in cand], float),
+            np.array([gain * ((0.25 + 0.75 * c[6]) * 1.05) for c in cand], float).reshape(-1, 3),
+        )
+        for (a, x, z, fx, fy, _, light, _), pz in zip(cand, poses):
+            lft, tp, r, b = pz.extent
+            area = (r - lft) * (b - tp)
+            inside = max(0.0, min(r, w) - max(lft, 0)) * max(0.0, min(b, h) - max(tp, 0))
             if inside <= 0:
                 continue
             annotated = inside >= MIN_INSIDE_FRACTION * area
             if annotated:
-                c0, c1 = max(int(l), 0), min(int(math.ceil(r)), w)
-                r0, r1 = max(int(tp), 0), min(int(math.ceil(b)), h)
+                c0, c1 = max(int(lft), 0), min(math.ceil(r), w)
+                r0, r1 = max(int(tp), 0), min(math.ceil(b), h)
                 if r0 < r1 and c0 < c1 and self._has_static(r0, r1, c0, c1):
                     d = bg.depth_m[r0:r1, c0:c1]
                     if float((d < z).mean()) > MAX_HIDDEN_FRACTION:
@@ -156,7 +168,7 @@ class SyntheticScene(Scene):
 
     def _has_static(self, r0: int, r1: int, c0: int, c1: int) -> bool:
         ii = self._static_sum
-        return bool(ii[r1, c1] - ii[r0, c1] - ii[r1, c0] + ii[r0, c0] > 0)
+        return ii.item(r1, c1) - ii.item(r0, c1) - ii.item(r1, c0) + ii.item(r0, c0) > 0
 
     def _render(self, index: int) -> np.ndarray:
         bg = self.background
@@ -166,9 +178,9 @@ class SyntheticScene(Scene):
         self._shadows(img, people)
         for p in people:
             person.draw(img, p.pose)
-            l, tp, r, b = p.pose.extent
-            c0, c1 = max(int(l) - 2, 0), min(int(math.ceil(r)) + 2, w)
-            r0, r1 = max(int(tp) - 2, 0), min(int(math.ceil(b)) + 2, h)
+            lft, tp, r, b = p.pose.extent
+            c0, c1 = max(int(lft) - 2, 0), min(math.ceil(r) + 2, w)
+            r0, r1 = max(int(tp) - 2, 0), min(math.ceil(b) + 2, h)
             if c0 >= c1 or r0 >= r1 or not self._has_static(r0, r1, c0, c1):
                 continue
             d = bg.depth_m[r0:r1, c0:c1]
@@ -177,11 +189,10 @@ class SyntheticScene(Scene):
                 img[r0:r1, c0:c1][hidden] = bg.image[r0:r1, c0:c1][hidden]
         img = cv2.GaussianBlur(img, (3, 3), 0)
         if self._noise:
-            rng = np.random.default_rng([self.config.seed, index, 7])
-            oy, ox, k = int(rng.integers(0, 32)), int(rng.integers(0, 32)), int(rng.integers(0, len(self._noise)))
-            pos, neg = self._noise[k]
+            hsh = _mix(self.config.seed * 1_000_003 + index)  # per-frame noise offsets, order independent
+            oy, ox, oy2, ox2 = hsh & 31, (hsh >> 5) & 31, (hsh >> 10) & 31, (hsh >> 15) & 31
+            pos, neg = self._noise[(hsh >> 20) % len(self._noise)]
             cv2.add(img, pos[oy : oy + h, ox : ox + w], dst=img)
-            oy2, ox2 = int(rng.integers(0, 32)), int(rng.integers(0, 32))
             cv2.subtract(img, neg[oy2 : oy2 + h, ox2 : ox2 + w], dst=img)
         return img
 
@@ -195,38 +206,56 @@ class SyntheticScene(Scene):
         keep = np.full((h, w), 255, np.uint8)
         ca, sa = math.cos(lt.sun_az_rad), math.sin(lt.sun_az_rad)
         nx, nz = -sa, ca
-        box = [w, h, 0, 0]
-        for p in people:
-            x, z = p.x_m, p.z_m
-            fx, fy = p.foot
-            strength = max(0.0, min(lt.shadow_strength, lt.shadow_strength - (1.0 - p.light)))
-            pts = []
-            if strength > 0.08:
-                length = p.agent.look.height_m * lt.shadow_len
-                tx, tz = x + ca * length, max(z + sa * length, 0.8)
-                for wx, wz in (
-                    (x + nx * 0.22, z + nz * 0.22), (tx + nx * 0.14, tz + nz * 0.14),
-                    (tx - nx * 0.14, tz - nz * 0.14), (x - nx * 0.22, z - nz * 0.22),
-                ):
-                    pts.append(cam.project(wx, max(wz, 0.8)))
-                q = (np.asarray(pts) * person.ONE).astype(np.int32)
-                cv2.fillConvexPoly(keep, q, int(255 * (1 - strength)), cv2.LINE_AA, person.SHIFT)
-            ppm = cam.px_per_m(z)
-            rx, ry = 0.3 * ppm, 0.1 * ppm
-            cv2.ellipse(keep, (int(fx * 8), int(fy * 8)), (max(1, int(rx * 8)), max(1, int(ry * 8))), 0, 0, 360,
-                        int(255 * (1 - max(strength, 0.3))), -1, cv2.LINE_AA, 3)
-            xs = [q_[0] for q_ in pts] + [fx - rx, fx + rx]
-            ys = [q_[1] for q_ in pts] + [fy - ry, fy + ry]
-            box = [min(box[0], min(xs)), min(box[1], min(ys)), max(box[2], max(xs)), max(box[3], max(ys))]
-        c0, r0 = max(int(box[0]) - 2, 0), max(int(box[1]) - 2, 0)
-        c1, r1 = min(int(box[2]) + 3, w), min(int(box[3]) + 3, h)
-        if c0 >= c1 or r0 >= r1:
-            return
-        k = cv2.max(keep[r0:r1, c0:c1], self._not_ground[r0:r1, c0:c1])
-        roi = img[r0:r1, c0:c1]
-        cv2.multiply(roi, cv2.cvtColor(k, cv2.COLOR_GRAY2BGR), dst=roi, scale=1 / 255.0)
+        x = np.array([p.x_m for p in people])
+        z = np.array([p.z_m for p in people])
+        light = np.array([p.light for p in people])
+        height = np.array([p.agent.look.height_m for p in people])
+        strength = np.clip(lt.shadow_strength - (1.0 - light), 0.0, lt.shadow_strength)
+        length = height * lt.shadow_len
+        tx, tz = x + ca * length, np.maximum(z + sa * length, 0.8)
+        wx = np.stack([x + nx * 0.22, tx + nx * 0.14, tx - nx * 0.14, x - nx * 0.22], axis=1)
+        wz = np.maximum(np.stack([z + nz * 0.22, tz + nz * 0.14, tz - nz * 0.14, z - nz * 0.22], axis=1), 0.8)
+        ix = cam.width / 2.0 + cam.focal_px * wx / wz
+        iy = cam.horizon_y + cam.focal_px * cam.height_m / wz
+        fx = np.array([p.foot[0] for p in people])
+        fy = np.array([p.foot[1] for p in people])
+        ppm = cam.focal_px / z
+        rx, ry = 0.3 * ppm, 0.1 * ppm
+        cast = strength > 0.08
+        quads = (np.stack([ix, iy], axis=2) * person.ONE).astype(np.int32)
+        blob = (1.0 - np.maximum(strength, 0.3)) * 255
+        for i in range(len(people)):
+            if cast[i]:
+                cv2.fillConvexPoly(keep, quads[i], int(255 * (1 - strength[i])), cv2.LINE_8, person.SHIFT)
+            cv2.ellipse(keep, (int(fx[i] * 8), int(fy[i] * 8)), (max(1, int(rx[i] * 8)), max(1, int(ry[i] * 8))),
+                        0, 0, 360, int(blob[i]), -1, cv2.LINE_AA, 3)
+        # per person: the box around its shadow quad and contact blob
+        bx0 = np.minimum(np.where(cast[:, None], ix, fx[:, None]).min(axis=1), fx - rx)
+        bx1 = np.maximum(np.where(cast[:, None], ix, fx[:, None]).max(axis=1), fx + rx)
+        by0 = np.minimum(np.where(cast[:, None], iy, fy[:, None]).min(axis=1), fy - ry)
+        by1 = np.maximum(np.where(cast[:, None], iy, fy[:, None]).max(axis=1), fy + ry)
+        band = 48  # multiply only where shadows are: per band of rows, the span of the boxes touching it
+        for r0 in range(max(int(by0.min()) - 2, 0), min(int(by1.max()) + 3, h), band):
+            r1 = min(r0 + band, h)
+            hit = (by1 + 2 >= r0) & (by0 - 2 < r1)
+            if not hit.any():
+                continue
+            c0, c1 = max(int(bx0[hit].min()) - 2, 0), min(int(bx1[hit].max()) + 3, w)
+            if c0 >= c1:
+                continue
+            k = cv2.max(keep[r0:r1, c0:c1], self._not_ground[r0:r1, c0:c1])
+            roi = img[r0:r1, c0:c1]
+            cv2.multiply(roi, cv2.cvtColor(k, cv2.COLOR_GRAY2BGR), dst=roi, scale=1 / 255.0)
+
+
+def _mix(x: int) -> int:
+    """SplitMix64 finaliser: a well-spread 64-bit hash of an integer."""
+    x = (x + 0x9E3779B97F4A7C15) & 0xFFFFFFFFFFFFFFFF
+    x = ((x ^ (x >> 30)) * 0xBF58476D1CE4E5B9) & 0xFFFFFFFFFFFFFFFF
+    x = ((x ^ (x >> 27)) * 0x94D049BB133111EB) & 0xFFFFFFFFFFFFFFFF
+    return x ^ (x >> 31)
 
 
 def _box(extent: tuple[float, float, float, float]) -> Box:
-    l, t, r, b = extent
-    return Box(round(l, 3), round(t, 3), round(r - l, 3), round(b - t, 3))
+    left, top, right, bottom = extent
+    return Box(round(left, 3), round(top, 3), round(right - left, 3), round(bottom - top, 3))

@@ -1,0 +1,236 @@
+"""Failsafes over real sockets: link loss and recovery, control takeover, refusal, signing, SIGINT."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import cv2
+import numpy as np
+import pytest
+from ctl_sitl import EventRecorder, RefusingPx4, UdpRelay, WalkerScene, free_port
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink import mavutil
+
+from sitl.vehicle import SitlConfig, SitlVehicle
+from uav_tracker.errors import GimbalRefusedError, LinkError
+from uav_tracker.link.base import LinkState
+from uav_tracker.link.mavlink import MavlinkGimbalLink, MavlinkLinkConfig
+from uav_tracker.types import MotionCommand
+
+OWN = (1, 191)
+
+
+def wait_until(pred, timeout_s=10.0):
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if pred():
+            return True
+        time.sleep(0.05)
+    return pred()
+
+
+def free_running_sitl(port, flavour="px4"):
+    sitl = SitlVehicle(
+        WalkerScene(frames=100000), SitlConfig(mavlink_url=f"udpout:127.0.0.1:{port}", flavour=flavour, lockstep=False)
+    )
+    sitl.start()
+    return sitl
+
+
+@pytest.mark.parametrize("flavour", ["px4", "ardupilot"])
+def test_heartbeat_loss_stops_commanding_and_recovers(flavour):
+    link_port = free_port()
+    relay = UdpRelay(link_port)
+    sitl = free_running_sitl(relay.sitl_side_port, flavour)
+    rec = EventRecorder()
+    link = MavlinkGimbalLink(MavlinkLinkConfig(url=f"udpin:127.0.0.1:{link_port}", heartbeat_timeout_s=1.0), rec)
+    try:
+        link.connect(timeout_s=20)
+        assert link.state is LinkState.READY
+        assert link.send(MotionCommand(pitch_deg=-5.0, yaw_deg=5.0)) is not None
+        assert wait_until(lambda: abs(sitl.attitude.yaw_deg - 5.0) < 0.1)
+
+        relay.cut.set()  # the radio link drops
+        assert link.wait_state(LinkState.LOST, timeout_s=10) is LinkState.LOST
+        sent_before = link.stats.setpoints_sent
+        assert link.send(MotionCommand(pitch_deg=0.0, yaw_deg=-10.0)) is None  # no commands while lost
+        assert link.stats.setpoints_sent == sent_before
+        assert any("no autopilot HEARTBEAT" in m for m in rec.messages())
+
+        relay.cut.clear()
+        assert link.wait_state(LinkState.READY, timeout_s=15) is LinkState.READY
+        assert wait_until(lambda: sitl.manager.primary == OWN)
+        assert link.send(MotionCommand(pitch_deg=0.0, yaw_deg=-10.0)) is not None
+        assert wait_until(lambda: abs(sitl.attitude.yaw_deg + 10.0) < 0.1)
+        assert link.stats.links_lost == 1
+    finally:
+        link.disconnect()
+        sitl.stop()
+        relay.close()
+
+
+def test_another_system_taking_control_makes_us_yield_then_reclaim():
+    port = free_port()
+    sitl = free_running_sitl(port, "px4")
+    rec = EventRecorder()
+    link = MavlinkGimbalLink(MavlinkLinkConfig(url=f"udpin:127.0.0.1:{port}", heartbeat_timeout_s=3.0), rec)
+    gcs = None
+    try:
+        link.connect(timeout_s=20)
+        assert wait_until(lambda: sitl.manager.primary == OWN)
+        gcs = mavutil.mavlink_connection(
+            f"udpout:127.0.0.1:{sitl.mavlink_port}", source_system=255, source_component=190
+        )
+        m = mavutil.mavlink
+        gcs.mav.command_long_send(1, 1, m.MAV_CMD_DO_GIMBAL_MANAGER_CONFIGURE, 0, 255, 190, -1, -1, 0, 0, 0)
+        assert link.wait_state(LinkState.NO_CONTROL, timeout_s=10) is LinkState.NO_CONTROL
+        assert link.send(MotionCommand(pitch_deg=0.0, yaw_deg=3.0)) is None  # we yield
+        assert any("255/190 took primary gimbal control" in msg for msg in rec.messages())
+        assert link.stats.control_lost == 1
+
+        gcs.mav.command_long_send(1, 1, m.MAV_CMD_DO_GIMBAL_MANAGER_CONFIGURE, 0, -3, -3, -3, -3, 0, 0, 0)
+        assert link.wait_state(LinkState.READY, timeout_s=10) is LinkState.READY  # control was free: taken back
+        assert wait_until(lambda: sitl.manager.primary == OWN)
+    finally:
+        if gcs is not None:
+            gcs.close()
+        link.disconnect()
+        sitl.stop()
+
+
+def test_disconnect_releases_control():
+    port = free_port()
+    sitl = free_running_sitl(port, "px4")
+    link = MavlinkGimbalLink(MavlinkLinkConfig(url=f"udpin:127.0.0.1:{port}"))
+    try:
+        link.connect(timeout_s=20)
+        assert wait_until(lambda: sitl.manager.primary == OWN)
+        link.disconnect()
+        assert wait_until(lambda: sitl.manager.primary == (0, 0))
+        assert link.state is LinkState.DISCONNECTED
+    finally:
+        link.disconnect()
+        sitl.stop()
+
+
+def test_refusal_in_v2_mode_is_a_clear_error():
+    port = free_port()
+    link = MavlinkGimbalLink(MavlinkLinkConfig(url=f"udpin:127.0.0.1:{port}", protocol="v2"))
+    fake = RefusingPx4(port)
+    try:
+        with pytest.raises(GimbalRefusedError, match=r"DENIED.*RC has exclusive control"):
+            link.connect(timeout_s=20)
+    finally:
+        link.disconnect()
+        fake.close()
+
+
+def test_refusal_in_auto_mode_falls_back_to_legacy():
+    port = free_port()
+    rec = EventRecorder()
+    link = MavlinkGimbalLink(MavlinkLinkConfig(url=f"udpin:127.0.0.1:{port}", protocol="auto"), rec)
+    fake = RefusingPx4(port, result=mavutil.mavlink.MAV_RESULT_FAILED)
+    try:
+        link.connect(timeout_s=20)
+        assert link.protocol == "legacy" and link.state is LinkState.READY
+        assert any("falling back to legacy" in m for m in rec.messages())
+        sent = link.send(MotionCommand(pitch_deg=-10.0, yaw_deg=20.0))
+        assert sent is not None and sent.extra["msg_id"] == 205.0
+        assert wait_until(lambda: fake.mount_controls >= 1)
+        assert link.limits().yaw_max_deg == pytest.approx(np.degrees(3.0))  # from GIMBAL_MANAGER_INFORMATION
+    finally:
+        link.disconnect()
+        fake.close()
+
+
+def test_no_autopilot_is_a_clear_error():
+    port = free_port()
+    link = MavlinkGimbalLink(MavlinkLinkConfig(url=f"udpin:127.0.0.1:{port}"))
+    with pytest.raises(LinkError, match=f"udpin:127.0.0.1:{port}: no autopilot HEARTBEAT"):
+        link.connect(timeout_s=1.5)
+
+
+def test_signing_key_signs_and_rejects_unsigned_autopilots(tmp_path):
+    key = bytes(range(32))
+    key_file = tmp_path / "key.bin"
+    key_file.write_bytes(key)
+    port = free_port()
+    rec = EventRecorder()
+    link = MavlinkGimbalLink(
+        MavlinkLinkConfig(url=f"udpin:127.0.0.1:{port}", signing_key_path=str(key_file), protocol="v2"), rec
+    )
+    fake = RefusingPx4(port, result=mavutil.mavlink.MAV_RESULT_ACCEPTED, signing_key=key)
+    try:
+        link.connect(timeout_s=20)
+        assert link.state is LinkState.READY
+        assert fake.signed_in >= 1  # our commands arrive signed
+    finally:
+        link.disconnect()
+        fake.close()
+    port = free_port()
+    link = MavlinkGimbalLink(MavlinkLinkConfig(url=f"udpin:127.0.0.1:{port}", signing_key_path=str(key_file)))
+    unsigned = RefusingPx4(port)
+    try:
+        with pytest.raises(LinkError, match="signing"):
+            link.connect(timeout_s=1.5)
+    finally:
+        link.disconnect()
+        unsigned.close()
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_sigint_to_run_releases_control_and_exits_0(tmp_path, signum):
+    for i in range(5):
+        cv2.imwrite(str(tmp_path / f"{i:03d}.png"), np.full((240, 320, 3), 30 * i, np.uint8))
+    port = free_port()
+    sitl = free_running_sitl(port, "px4")
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "uav_tracker",
+            "run",
+            "--connect",
+            f"udpin:127.0.0.1:{port}",
+            "--video",
+            str(tmp_path),
+            "--loop",
+            "--fps",
+            "20",
+            "--method",
+            "static",
+            "--quiet",
+            "--connect-timeout",
+            "60",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+    )
+    try:
+        assert wait_until(lambda: sitl.manager.primary == OWN, timeout_s=90), proc.stderr.read1().decode()
+        assert wait_until(lambda: sitl.link_stats.received > 20, timeout_s=30)
+        proc.send_signal(signum)
+        assert proc.wait(timeout=60) == 0
+        status = sitl.manager.manager_status(0).fields
+        assert (status["primary_control_sysid"], status["primary_control_compid"]) == (0, 0)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        sitl.stop()
+
+
+def test_unacknowledged_commands_are_retried_with_rising_confirmation():
+    port = free_port()
+    link = MavlinkGimbalLink(MavlinkLinkConfig(url=f"udpin:127.0.0.1:{port}", protocol="v2", command_timeout_s=0.3))
+    fake = RefusingPx4(port, result=mavutil.mavlink.MAV_RESULT_ACCEPTED, ignore_first_configures=2)
+    try:
+        link.connect(timeout_s=20)
+        assert link.state is LinkState.READY and link.protocol == "v2-282"
+        assert fake.configure_confirmations[:3] == [0, 1, 2]
+    finally:
+        link.disconnect()
+        fake.close()

@@ -1,0 +1,134 @@
+"""Conformance with a real third-party client: MAVSDK 4.x (libcmavsdk through ctypes) against the SITL."""
+
+from __future__ import annotations
+
+import asyncio
+import math
+import time
+
+import pytest
+from sitl_testkit import TexturedScene, free_udp_port, near
+
+from sitl.vehicle import SitlConfig, SitlVehicle
+
+pytest.importorskip("mavsdk")
+
+from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
+from mavsdk.asyncio.plugins.gimbal import ControlMode, GimbalAsync, GimbalMode, SendMode
+
+
+async def _until(fn, pred, timeout_s: float = 10.0, what: str = "condition"):
+    """Await ``fn()`` until ``pred(value)``; return the value or fail naming ``what``."""
+    deadline = time.monotonic() + timeout_s
+    value = None
+    while time.monotonic() < deadline:
+        value = await fn()
+        if pred(value):
+            return value
+        await asyncio.sleep(0.05)
+    raise AssertionError(
+        f"MAVSDK: {what} not reached within {timeout_s} s (last: {getattr(value, '__dict__', value)!r})"
+    )
+
+
+async def _wait_sitl(sitl: SitlVehicle, pitch: float, yaw: float, timeout_s: float = 10.0) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        a = sitl.attitude
+        if near(a.pitch_deg, pitch, 0.05) and near(a.yaw_deg, yaw, 0.05):
+            return
+        await asyncio.sleep(0.02)
+    raise AssertionError(f"SITL attitude {sitl.attitude} never reached pitch={pitch} yaw={yaw}")
+
+
+async def _scenario(flavour: str, port: int, sitl: SitlVehicle) -> dict[str, object]:
+    found: dict[str, object] = {}
+    cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
+    async with Mavsdk(cfg) as mavsdk:
+        await mavsdk.add_any_connection(f"udpin://127.0.0.1:{port}")
+        system = await mavsdk.first_autopilot(timeout_s=15.0)
+        assert system is not None, "MAVSDK found no autopilot"
+        gimbal = GimbalAsync(system)
+        try:
+            glist = await _until(gimbal.gimbal_list, lambda gl: len(gl.gimbals) > 0, 15.0, "gimbal listed")
+            item = glist.gimbals[0]
+            found["list"] = [(g.gimbal_id, g.gimbal_device_id, g.gimbal_manager_component_id) for g in glist.gimbals]
+            assert item.gimbal_manager_component_id == 1
+            assert item.gimbal_device_id == (154 if flavour == "px4" else 1)
+            assert item.vendor_name == "uav-tracker"  # 283 arrived and matched
+            gid = item.gimbal_id
+
+            await gimbal.take_control(gid, ControlMode.PRIMARY)
+            status = await _until(
+                lambda: gimbal.get_control_status(gid),
+                lambda cs: cs.control_mode == ControlMode.PRIMARY,
+                10.0,
+                "primary control reported in 281",
+            )
+            assert status.sysid_primary_control == 245 and status.compid_primary_control == 190
+            assert sitl.manager.primary == (245, 190)
+
+            # ONCE -> MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW (1000); the call returns on ACCEPTED.
+            await gimbal.set_angles(gid, 0.0, -10.0, 12.0, GimbalMode.YAW_FOLLOW, SendMode.ONCE)
+            await _wait_sitl(sitl, -10.0, 12.0)
+            att = await _until(
+                lambda: gimbal.get_attitude(gid),
+                lambda a: (
+                    near(a.euler_angle_forward.pitch_deg, -10.0, 0.1) and near(a.euler_angle_forward.yaw_deg, 12.0, 0.1)
+                ),
+                10.0,
+                "attitude follows the ONCE setpoint",
+            )
+            found["once"] = (att.euler_angle_forward.pitch_deg, att.euler_angle_forward.yaw_deg)
+
+            # STREAM -> GIMBAL_MANAGER_SET_ATTITUDE (282) with a quaternion and NaN rates.
+            await gimbal.set_angles(gid, 0.0, 5.0, -7.0, GimbalMode.YAW_FOLLOW, SendMode.STREAM)
+            await _wait_sitl(sitl, 5.0, -7.0)
+            await _until(
+                lambda: gimbal.get_attitude(gid),
+                lambda a: (
+                    near(a.euler_angle_forward.pitch_deg, 5.0, 0.1) and near(a.euler_angle_forward.yaw_deg, -7.0, 0.1)
+                ),
+                10.0,
+                "attitude follows the STREAM setpoint",
+            )
+
+            # Rates (STREAM -> 282 with NaN quaternion): the gimbal moves down and left.
+            before = sitl.attitude
+            await gimbal.set_angular_rates(gid, 0.0, -4.0, -3.0, GimbalMode.YAW_FOLLOW, SendMode.STREAM)
+            deadline = time.monotonic() + 10.0
+            while time.monotonic() < deadline:
+                a = sitl.attitude
+                if a.pitch_deg < before.pitch_deg - 1.0 and a.yaw_deg < before.yaw_deg - 1.0:
+                    break
+                await asyncio.sleep(0.05)
+            else:
+                raise AssertionError(f"rates did not move the gimbal: {before} -> {sitl.attitude}")
+            await gimbal.set_angular_rates(gid, 0.0, 0.0, 0.0, GimbalMode.YAW_FOLLOW, SendMode.STREAM)
+            found["rates"] = (before, sitl.attitude)
+
+            await gimbal.release_control(gid)
+            await _until(
+                lambda: gimbal.get_control_status(gid),
+                lambda cs: cs.control_mode == ControlMode.NONE,
+                10.0,
+                "control released",
+            )
+            assert sitl.manager.primary == (0, 0)
+        finally:
+            gimbal.destroy()
+    return found
+
+
+@pytest.mark.parametrize("flavour", ["ardupilot", "px4"])
+def test_mavsdk_gimbal_v2(flavour):
+    port = free_udp_port()
+    cfg = SitlConfig(mavlink_url=f"udpout:127.0.0.1:{port}", flavour=flavour, lockstep=False)
+    sitl = SitlVehicle(TexturedScene(frames=10_000), cfg)
+    sitl.start()
+    try:
+        found = asyncio.run(asyncio.wait_for(_scenario(flavour, port, sitl), timeout=60))
+    finally:
+        sitl.stop()
+    assert found["list"]
+    assert math.isfinite(sitl.attitude.pitch_deg)

@@ -1,0 +1,37 @@
+"""The SCENE arguments shared by every subcommand that reads a scene (scene, dataset, sitl, replay, explain)."""
+
+from __future__ import annotations
+
+import argparse
+
+from sitl.scenes import SceneSpec
+
+SCENE_HELP = """SCENE is one of:
+  synthetic                       the procedural plaza (--seed, --frames)
+  DIR                             a MOT folder (img/ + gt.txt)
+  VIDEO --gt gt.txt               a video file with MOT-format ground truth
+  FILE.xml --images DIR           PETS2009 / CVML XML annotations + image folder
+  FILE.txt --images DIR           VisDrone-MOT annotations + image folder
+"""
+
+
+def add_scene_arguments(parser: argparse.ArgumentParser, *, positional: bool = True) -> None:
+    """Add ``SCENE`` (or ``--scene`` if not ``positional``), ``--gt``, ``--images``, ``--seed``, ``--frames``."""
+    if positional:
+        parser.add_argument("scene", metavar="SCENE", help="'synthetic' or a path (see below)")
+    else:
+        parser.add_argument(
+            "--scene", default="synthetic", metavar="SCENE", help="'synthetic' (default) or a path (see below)"
+        )
+    g = parser.add_argument_group("scene")
+    g.add_argument("--gt", metavar="GT_TXT", help="MOT gt.txt for a video scene")
+    g.add_argument("--images", metavar="DIR", help="image folder for a PETS XML or VisDrone scene")
+    g.add_argument("--seed", type=int, default=0, help="seed of the synthetic scene (default 0)")
+    g.add_argument(
+        "--frames", type=int, default=None, metavar="N", help="length of the synthetic scene in frames (default 600)"
+    )
+
+
+def scene_spec_from_args(args: argparse.Namespace) -> SceneSpec:
+    """The :class:`SceneSpec` named by the arguments of :func:`add_scene_arguments`."""
+    return SceneSpec(source=args.scene, gt=args.gt, images=args.images, seed=args.seed, frames=args.frames)
