@@ -307,7 +307,7 @@ def generate_dataset(
         "angle_limits_deg": asdict(lim),
         "split": {
             "val_fraction": config.val_fraction,
-            "blocks": config.blocks,
+            "blocks": max(len(split.val), 1),
             "gap_frames": split.gap_frames,
             "train_frames": [list(r) for r in split.train],
             "val_frames": [list(r) for r in split.val],

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import threading
 from collections import OrderedDict
 from pathlib import Path
 
@@ -17,7 +18,7 @@ logger = logging.getLogger(__name__)
 
 
 class VideoScene(Scene):
-    """Frames decoded from a video; random access via seeking plus an LRU cache of decoded frames.
+    """Frames decoded from a video; random access via seeking plus an LRU cache of decoded frames (read-only).
 
     The frame count is measured by grabbing every frame once when the scene is opened (container
     headers are often wrong).
@@ -44,6 +45,7 @@ class VideoScene(Scene):
         self._size = (int(first.shape[1]), int(first.shape[0]))
         self._cache: OrderedDict[int, np.ndarray] = OrderedDict()
         self._cache_frames = max(cache_frames, 1)
+        self._lock = threading.Lock()  # one capture: decode one frame at a time
         self._put(0, first)
         self._targets = parse_mot_gt(Path(gt_path), self._count)
 
@@ -76,13 +78,14 @@ class VideoScene(Scene):
 
     def frame(self, index: int) -> np.ndarray:
         self._check_index(index)
-        img = self._cache.get(index)
-        if img is not None:
-            self._cache.move_to_end(index)
+        with self._lock:
+            img = self._cache.get(index)
+            if img is not None:
+                self._cache.move_to_end(index)
+                return img
+            img = self._decode(index)
+            self._put(index, img)
             return img
-        img = self._decode(index)
-        self._put(index, img)
-        return img
 
     def targets(self, index: int) -> tuple[Target, ...]:
         self._check_index(index)

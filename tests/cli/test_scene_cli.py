@@ -48,8 +48,23 @@ def test_info_on_pets(pets_s2l2_dir: Path, capsys: pytest.CaptureFixture[str]) -
 
 def test_preview_writes_a_png(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "sub" / "p.png"
-    rc = main(["scene", "preview", "synthetic", "--frames", "30", "--frame", "12", "--yaw", "-10", "--pitch", "5",
-               "--out", str(out)])
+    rc = main(
+        [
+            "scene",
+            "preview",
+            "synthetic",
+            "--frames",
+            "30",
+            "--frame",
+            "12",
+            "--yaw",
+            "-10",
+            "--pitch",
+            "5",
+            "--out",
+            str(out),
+        ]
+    )
     assert rc == 0
     img = cv2.imread(str(out))
     assert img is not None and img.shape[1] == 768 and img.shape[0] >= 576 + 150
@@ -71,7 +86,9 @@ def test_errors_are_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str])
     assert main(["scene", "info", str(tmp_path / "missing")]) == 2
     assert str(tmp_path / "missing") in _one_line_error(capsys)
 
-    assert main(["scene", "preview", "synthetic", "--frames", "5", "--frame", "9", "--out", str(tmp_path / "x.png")]) == 2
+    assert (
+        main(["scene", "preview", "synthetic", "--frames", "5", "--frame", "9", "--out", str(tmp_path / "x.png")]) == 2
+    )
     assert "--frame 9" in _one_line_error(capsys)
 
     seq = tmp_path / "seq"
@@ -91,8 +108,23 @@ def test_errors_are_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str])
 
 def test_dataset_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "ds"
-    rc = main(["dataset", "synthetic", "--frames", "80", "--seed", "1", "--out", str(out), "--samples", "25",
-               "--empty-fraction", "0.2", "--no-progress"])
+    rc = main(
+        [
+            "dataset",
+            "synthetic",
+            "--frames",
+            "80",
+            "--seed",
+            "1",
+            "--out",
+            str(out),
+            "--samples",
+            "25",
+            "--empty-fraction",
+            "0.2",
+            "--no-progress",
+        ]
+    )
     assert rc == 0
     assert "25" not in capsys.readouterr().err  # no progress bar with --no-progress
     lines = (out / "labels.csv").read_text().splitlines()
@@ -102,7 +134,20 @@ def test_dataset_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> 
 
 
 def test_dataset_bad_args_are_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    rc = main(["dataset", "synthetic", "--frames", "20", "--out", str(tmp_path), "--samples", "5", "--val-fraction",
-               "1.5", "--no-progress"])
+    rc = main(
+        [
+            "dataset",
+            "synthetic",
+            "--frames",
+            "20",
+            "--out",
+            str(tmp_path),
+            "--samples",
+            "5",
+            "--val-fraction",
+            "1.5",
+            "--no-progress",
+        ]
+    )
     assert rc == 2
     assert "val_fraction" in _one_line_error(capsys)

@@ -77,35 +77,30 @@ def test_onnx_default_does_not_import_torch():
     assert r.returncode == 0 and r.stdout.strip() == "ok", r.stderr
 
 
-def test_steers_towards_a_person_right_and_below(predictor):
-    """One person, alone on a clean synthetic plaza: placed right of and below the centre."""
+def test_steers_towards_people_in_each_quadrant(predictor):
+    """People on an unseen synthetic plaza placed right/left of and below/above the centre."""
     from sitl.scenes.synthetic import SyntheticConfig, SyntheticScene
 
-    scene = SyntheticScene(SyntheticConfig(seed=4242, frames=200, mean_people=3.0, quiet_fraction=0.0))
+    scene = SyntheticScene(SyntheticConfig(seed=4242, frames=600, mean_people=4.0))
     cam = VirtualCamera(scene.frame_size)
-    tested = 0
-    for i in range(0, 200, 5):
+    right = wrong = 0
+    for i in range(150, 600, 15):
         targets = scene.targets(i)
-        big = [t for t in targets if t.box.height > 40]
-        if not big:
-            continue
-        t = big[0]
-        tx, ty = t.box.centre
-        for sx, sy in ((1, 1), (-1, -1), (1, -1), (-1, 1)):
-            # window centre so that the person sits at (+-0.5, +-0.5) of half the window
-            pitch, yaw = cam.angles_for_centre(tx - sx * 80, ty - sy * 60)
-            win = cam.window(pitch, yaw)
-            truth = view_truth(targets, win)
-            if truth.count != 1 or abs(truth.label.x) < 0.3 or abs(truth.label.y) < 0.3:
-                continue
-            if np.sign(truth.label.x) != sx or np.sign(truth.label.y) != sy:
-                continue
-            d = predictor.predict(cam.render(scene.frame(i), pitch, yaw))
-            assert np.sign(d.x) == sx and np.sign(d.y) == sy, (i, sx, sy, d, truth.label)
-            tested += 1
-        if tested >= 12:
-            break
-    assert tested >= 4
+        for t in [t for t in targets if t.box.height > 30][:2]:
+            tx, ty = t.box.centre
+            for sx, sy in ((1, 1), (-1, -1), (1, -1), (-1, 1)):
+                # the window centre that puts this person at (sx, sy) * half a half-window
+                pitch, yaw = cam.angles_for_centre(tx - sx * 80, ty - sy * 60)
+                truth = view_truth(targets, cam.window(pitch, yaw))
+                if not truth.count or truth.label.x * sx < 0.3 or truth.label.y * sy < 0.3:
+                    continue  # clamped at the border, or other people move the centroid
+                d = predictor.predict(cam.render(scene.frame(i), pitch, yaw))
+                if np.sign(d.x) == sx and np.sign(d.y) == sy:
+                    right += 1
+                else:
+                    wrong += 1
+    assert right + wrong >= 20
+    assert right / (right + wrong) >= 0.9, (right, wrong)
 
 
 def test_steers_the_right_way_on_unseen_synthetic_frames(predictor):

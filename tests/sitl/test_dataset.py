@@ -12,7 +12,6 @@ import pytest
 
 from sitl.camera import VirtualCamera
 from sitl.dataset import (
-    LABEL_COLUMNS,
     BalancedSampler,
     DatasetConfig,
     generate_dataset,

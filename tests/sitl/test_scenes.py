@@ -38,8 +38,9 @@ def _same_boxes(a, b, abs_px: float = 0.0) -> None:  # type: ignore[no-untyped-d
         tb = sorted(b.targets(i), key=lambda t: t.id)
         assert [t.id for t in ta] == [t.id for t in tb], f"frame {i}"
         for x, y in zip(ta, tb):
-            for u, v in zip((x.box.left, x.box.top, x.box.width, x.box.height),
-                            (y.box.left, y.box.top, y.box.width, y.box.height)):
+            for u, v in zip(
+                (x.box.left, x.box.top, x.box.width, x.box.height), (y.box.left, y.box.top, y.box.width, y.box.height)
+            ):
                 assert u == pytest.approx(v, abs=abs_px)
 
 
@@ -137,7 +138,7 @@ def test_unreadable_image_names_the_file(tmp_path: Path) -> None:
     bad = folder / "img" / "000002.jpg"
     bad.write_bytes(b"not a jpeg at all")
     scene = MotScene(folder)
-    with pytest.raises(DataError, match="000002.jpg: cannot decode image"):
+    with pytest.raises(DataError, match=r"000002\.jpg: cannot decode image"):
         scene.frame(1)
 
 
@@ -155,7 +156,7 @@ def test_missing_inputs(tmp_path: Path) -> None:
     video.write_bytes(b"garbage")
     with pytest.raises(DataError, match="needs --gt"):
         open_scene(SceneSpec(source=str(video)))
-    with pytest.raises(DataError, match="v.avi"):
+    with pytest.raises(DataError, match=r"v\.avi"):
         open_scene(SceneSpec(source=str(video), gt=str(tmp_path / "gt.txt")))
     with pytest.raises(DataError, match="image folder not found"):
         PetsXmlScene(xml, tmp_path / "no_images")
@@ -170,7 +171,10 @@ _BOX = '<dataset>\n<frame number="0"><objectlist>\n<object id="1">\n{box}\n</obj
         (_BOX.format(box='<box h="-3" w="10" xc="5" yc="5"/>'), ".xml:4: box with non-positive size"),
         (_BOX.format(box='<box h="30" w="10" xc="5"/>'), ".xml:4: <box> without the 'yc' attribute"),
         (_BOX.format(box='<box h="3a" w="10" xc="5" yc="5"/>'), ".xml:4: <box h='3a'> is not a number"),
-        ('<dataset>\n<frame number="7"><objectlist></objectlist></frame>\n</dataset>\n', ".xml:2: frame 7 outside the 3"),
+        (
+            '<dataset>\n<frame number="7"><objectlist></objectlist></frame>\n</dataset>\n',
+            ".xml:2: frame 7 outside the 3",
+        ),
         ('<dataset>\n<frame number="0">\n<objectlist>\n</frame>\n', ".xml:4: malformed XML"),
     ],
 )

@@ -37,6 +37,23 @@ def test_same_seed_same_frames_and_boxes_in_any_access_order() -> None:
     assert np.array_equal(a.frame(31), b.frame(31))  # re-rendered (no cache) is still identical
 
 
+def test_frame_region_is_exactly_the_crop_of_the_frame() -> None:
+    full = SyntheticScene(SyntheticConfig(seed=2, frames=40, cache_frames=0))
+    part = SyntheticScene(SyntheticConfig(seed=2, frames=40, cache_frames=0))
+    cam = VirtualCamera(full.frame_size)
+    lim = cam.limits()
+    rng = np.random.default_rng(1)
+    for _ in range(12):
+        i = int(rng.integers(40))
+        win = cam.window(
+            float(rng.uniform(lim.pitch_min_deg, lim.pitch_max_deg)),
+            float(rng.uniform(lim.yaw_min_deg, lim.yaw_max_deg)),
+        )
+        crop = full.frame(i)[int(win.top) : int(win.bottom), int(win.left) : int(win.right)]
+        assert np.array_equal(part.frame_region(i, win), crop)
+    assert part.frame_region(3, cam.window(0, 0)).shape == (240, 320, 3)
+
+
 def test_different_seeds_differ() -> None:
     a = SyntheticScene(SyntheticConfig(seed=1, frames=20))
     b = SyntheticScene(SyntheticConfig(seed=2, frames=20))
@@ -108,8 +125,10 @@ def test_density_varies_and_empty_views_exist(scene: SyntheticScene) -> None:
     empty = 0
     for _ in range(300):
         f = int(rng.integers(scene.frame_count))
-        win = cam.window(float(rng.uniform(lim.pitch_min_deg, lim.pitch_max_deg)),
-                         float(rng.uniform(lim.yaw_min_deg, lim.yaw_max_deg)))
+        win = cam.window(
+            float(rng.uniform(lim.pitch_min_deg, lim.pitch_max_deg)),
+            float(rng.uniform(lim.yaw_min_deg, lim.yaw_max_deg)),
+        )
         empty += view_truth(scene.targets(f), win).count == 0
     assert 0.03 < empty / 300 < 0.9
 
@@ -138,3 +157,19 @@ def test_render_speed(benchmark) -> None:  # type: ignore[no-untyped-def]
     s = SyntheticScene(SyntheticConfig(seed=0, frames=600, cache_frames=0))
     frames = iter(range(600))
     benchmark(lambda: s.frame(next(frames) % 600))
+
+
+def test_people_look_like_people_to_a_detector_trained_on_photos() -> None:
+    """OpenCV's HOG people SVM (trained on real photos) separates generated people from background."""
+    import cv2
+
+    from sitl.scenes.synth.realism import hog_scores
+
+    if not hasattr(cv2, "HOGDescriptor"):
+        pytest.skip("this OpenCV build has no HOGDescriptor")
+    s = SyntheticScene(SyntheticConfig(seed=3, frames=120))
+    r = hog_scores(s, range(0, 120, 10))
+    assert len(r.persons) > 50 and len(r.background) > 30
+    assert r.auc > 0.9  # PETS S2L2 real people: 0.98
+    assert (r.persons > 0).mean() > 0.2  # PETS: 0.38 of the real people are detected
+    assert (r.background > 0).mean() < 0.05

@@ -15,7 +15,8 @@ EPILOG = (
 Writes DIR/images/*.jpg (the camera views), DIR/labels.csv
 (file,split,scene,frame,pitch_deg,yaw_deg,label_x,label_y,visible) and DIR/manifest.json
 (scene, seed, camera, split frame ranges, counts, label histogram). Train and validation come
-from different time ranges of the scene, with a gap between them.
+from different time ranges of the scene, with a gap between them. --seed seeds both the
+synthetic scene and the drawing of the views.
 
 examples:
   uav-tracker dataset synthetic --seed 3 --frames 2000 --out data/synth3 --samples 20000 --empty-fraction 0.15

@@ -37,7 +37,14 @@ examples:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("scene", help="inspect a scene: statistics or a preview image", description=__doc__)
+    p = sub.add_parser(
+        "scene",
+        help="inspect a scene: statistics or a preview image",
+        description="Look at a scene: statistics (info) or one camera view drawn over the full frame (preview).",
+        epilog="examples:\n  uav-tracker scene info synthetic --seed 3\n"
+        "  uav-tracker scene preview synthetic --frame 100 --yaw 10 --out synth.png\n",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     ssub = p.add_subparsers(dest="scene_command", metavar="ACTION")
     ssub.required = True
 

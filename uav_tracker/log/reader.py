@@ -6,6 +6,13 @@ the cut are still good. Each chunk is decoded on its own, so a corrupt chunk is 
 skipped; the first unreadable record ends the pass. What went wrong is collected in
 :attr:`LogReader.problems` (one line each) and :attr:`LogReader.complete` tells whether the footer
 was reached. A file that is not MCAP at all raises :class:`~uav_tracker.errors.LogError`.
+
+Protobuf channels (the Foxglove schemas) are parsed by ``google.protobuf`` with message classes
+that ``mcap_protobuf.decoder.DecoderFactory`` builds from each schema's ``FileDescriptorSet``, then
+turned into plain dicts by :func:`message_to_dict`. Not ``json_format.MessageToDict``: that drops
+default-valued fields, turns int64 into strings, bytes into base64 and ``Timestamp`` into an
+RFC 3339 string, while readers here want every field with its proto3 default, Python ints,
+``bytes`` and ``{"seconds", "nanos"}`` timestamps.
 """
 
 from __future__ import annotations
@@ -17,8 +24,11 @@ from collections.abc import Callable, Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
+from google.protobuf.descriptor import Descriptor, FieldDescriptor
+from google.protobuf.message import DecodeError
+from google.protobuf.message import Message as ProtoMessage
+
 from uav_tracker.errors import LogError
-from uav_tracker.log.protobuf import ProtobufDecoder
 
 logger = logging.getLogger(__name__)
 
@@ -53,6 +63,73 @@ def _raw(data: bytes) -> bytes:
 
 def _json(data: bytes) -> Any:
     return json.loads(data)
+
+
+def _is_repeated(f: FieldDescriptor) -> bool:
+    try:
+        return bool(f.is_repeated)
+    except AttributeError:  # protobuf < 5.29 has only ``label``
+        return f.label == FieldDescriptor.LABEL_REPEATED
+
+
+_SCALAR, _MESSAGE, _REPEATED_SCALAR, _REPEATED_MESSAGE, _MAP = range(5)
+_Plans = dict[Descriptor, list[tuple[str, int]]]
+"""Per message type: ``(name, kind)`` for each field in declaration order."""
+
+
+def _plan(desc: Descriptor, plans: _Plans) -> list[tuple[str, int]]:
+    plan = plans.get(desc)
+    if plan is None:
+        plan = []
+        for f in desc.fields:
+            is_msg = f.type == FieldDescriptor.TYPE_MESSAGE
+            if _is_repeated(f):
+                if is_msg and f.message_type.GetOptions().map_entry:
+                    kind = _MAP
+                else:
+                    kind = _REPEATED_MESSAGE if is_msg else _REPEATED_SCALAR
+            else:
+                kind = _MESSAGE if is_msg else _SCALAR
+            plan.append((f.name, kind))
+        plans[desc] = plan
+    return plan
+
+
+def message_to_dict(msg: ProtoMessage, plans: _Plans | None = None) -> dict[str, Any]:
+    """Every field of ``msg`` by its proto name: unset scalars get proto3 defaults, unset messages None.
+
+    Enums stay numbers, int64 stays ``int``, bytes stay ``bytes``, repeated fields are lists and
+    maps are lists of ``{"key", "value"}`` (their wire form). ``plans`` caches the field layout
+    per message type across calls (the caller owns it, so it lives no longer than the classes).
+    """
+    if plans is None:
+        plans = {}
+    out: dict[str, Any] = {}
+    for name, kind in _plan(msg.DESCRIPTOR, plans):
+        value = getattr(msg, name)
+        if kind == _SCALAR:
+            out[name] = value
+        elif kind == _MESSAGE:
+            out[name] = message_to_dict(value, plans) if msg.HasField(name) else None
+        elif kind == _REPEATED_SCALAR:
+            out[name] = list(value)
+        elif kind == _REPEATED_MESSAGE:
+            out[name] = [message_to_dict(v, plans) for v in value]
+        else:
+            out[name] = [{"key": k, "value": message_to_dict(v, plans) if isinstance(v, ProtoMessage) else v}
+                         for k, v in value.items()]
+    return out
+
+
+def _protobuf_decoder(topic: str, parse: Callable[[bytes], ProtoMessage],
+                      plans: _Plans) -> Callable[[bytes], dict[str, Any]]:
+    def decode(data: bytes) -> dict[str, Any]:
+        try:
+            return message_to_dict(parse(data), plans)
+        except DecodeError as e:
+            raise LogError(f"{topic}: undecodable protobuf message ({len(data)} B): {e}") from e
+
+    return decode
 
 
 def check_mcap(path: str | Path) -> Path:
@@ -92,6 +169,7 @@ class LogReader:
         """Messages in file order (per topic that is log-time order), optionally only ``topics``."""
         from mcap.records import Channel, Chunk, Footer, Message, Metadata, Schema
         from mcap.stream_reader import StreamReader, breakup_chunk
+        from mcap_protobuf.decoder import DecoderFactory
 
         wanted = set(topics) if topics is not None else None
         self.complete = False
@@ -99,6 +177,8 @@ class LogReader:
         schemas: dict[int, Schema] = {}
         channels: dict[int, Channel] = {}
         decoders: dict[int, Callable[[bytes], Any]] = {}
+        protobuf = DecoderFactory()  # caches one message class per schema id, so one per pass
+        plans: _Plans = {}
         recovered = 0
 
         def decoder_for(channel: Channel) -> Callable[[bytes], Any]:
@@ -109,10 +189,11 @@ class LogReader:
                     fn = _json
                 elif channel.message_encoding == "protobuf" and schema is not None:
                     try:
-                        fn = ProtobufDecoder(schema.name, schema.data).decode
-                    except LogError as e:
-                        self.problems.append(f"channel {channel.topic}: {e}")
-                        fn = _raw
+                        parse = protobuf.decoder_for(channel.message_encoding, schema)
+                    except Exception as e:  # a bad descriptor set fails in many ways; the data stays readable raw
+                        self.problems.append(f"channel {channel.topic}: protobuf schema {schema.name!r}: {e}")
+                        parse = None
+                    fn = _protobuf_decoder(channel.topic, parse, plans) if parse is not None else _raw
                 else:
                     fn = _raw
                 decoders[channel.id] = fn

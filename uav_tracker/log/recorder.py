@@ -5,9 +5,9 @@ dependency, ships every well-known schema (``foxglove.CompressedImage``, ``Image
 ``FrameTransform``, ``Log``, ``CameraCalibration``) with a native encoder, writes chunked,
 compressed MCAP in Rust, exposes ``flush()`` to close a chunk on our timer, and serves the same
 channels live over Foxglove's WebSocket protocol when asked (``live_port``). The alternative
-needs ``foxglove-schemas-protobuf`` *and* the ``protobuf`` runtime (neither installed) and
-pure-Python chunk writing. Reading back uses the plain ``mcap`` reader plus
-:mod:`uav_tracker.log.protobuf` (no ``protobuf`` package needed).
+needs the extra ``foxglove-schemas-protobuf`` package and pure-Python chunk writing. Reading back
+uses the plain ``mcap`` reader with ``mcap-protobuf-support``, which rebuilds the message classes
+from the descriptor sets stored in the file (:mod:`uav_tracker.log.reader`).
 
 Channels (topic: schema): ``/camera/image`` foxglove.CompressedImage (JPEG, every Nth frame),
 ``/camera/annotations`` foxglove.ImageAnnotations (image centre, predicted motion arrows, SITL

@@ -22,6 +22,7 @@ from __future__ import annotations
 import csv
 import logging
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -132,33 +133,38 @@ class Cutout:
     alpha: np.ndarray  # HxWx1 float32
 
 
-def clean_plate(images: Sequence[np.ndarray], max_frames: int = 80) -> np.ndarray:
-    """Per-pixel temporal median of (up to ``max_frames`` evenly spaced) frames: the empty background."""
+def clean_plate(
+    images: Sequence[np.ndarray], targets: Sequence[Sequence[Target]] | None = None, max_frames: int = 60,
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """The empty background of a static camera and where it could not be recovered.
+
+    Per-pixel temporal median of (up to ``max_frames`` evenly spaced) frames. With ``targets``, each
+    pixel's median uses only the frames where no annotated box covers it, so people who stand still
+    vanish too; pixels covered in more than 90% of the frames are returned as *busy* (HxW bool).
+    """
     if not images:
         raise DataError("clean plate: no frames")
     idx = np.linspace(0, len(images) - 1, min(max_frames, len(images))).round().astype(int)
     stack = np.stack([images[i] for i in idx])
-    return np.median(stack, axis=0).astype(np.uint8)
-
-
-def busy_mask(targets: Sequence[Sequence[Target]], size: tuple[int, int], threshold: float = 0.25) -> np.ndarray:
-    """Pixels covered by an annotated box in more than ``threshold`` of the frames (HxW bool).
-
-    A person who stands still survives the temporal median, so clean-plate windows must avoid these.
-    """
-    w, h = size
-    f = 4
-    count = np.zeros((h // f + 1, w // f + 1), np.float32)
-    for boxes in targets:
-        m = np.zeros_like(count, dtype=bool)
-        for t in boxes:
-            x0, y0 = max(int(t.box.left // f), 0), max(int(t.box.top // f), 0)
-            x1, y1 = math.ceil(t.box.right / f), math.ceil(t.box.bottom / f)
-            m[y0:y1, x0:x1] = True
-        count += m
-    busy = count > threshold * max(len(targets), 1)
-    busy = cv2.dilate(busy.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
-    return cv2.resize(busy.astype(np.uint8), (w, h), interpolation=cv2.INTER_NEAREST).astype(bool)
+    if targets is None:
+        return np.median(stack, axis=0).astype(np.uint8), None
+    n, h, w = stack.shape[:3]
+    covered = np.zeros((n, h, w), bool)
+    for k, i in enumerate(idx):
+        for t in targets[i]:
+            x0, y0 = max(int(t.box.left), 0), max(int(t.box.top), 0)
+            x1, y1 = min(math.ceil(t.box.right), w), min(math.ceil(t.box.bottom), h)
+            covered[k, y0:y1, x0:x1] = True
+    plain = np.median(stack, axis=0)
+    f = stack.astype(np.float16)
+    f[np.broadcast_to(covered[..., None], f.shape)] = np.nan
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN pixels: fall back to the plain median
+        masked = np.nanmedian(f, axis=0)
+    plate = np.where(np.isnan(masked), plain, masked).astype(np.uint8)
+    busy = covered.mean(axis=0) > 0.9
+    busy = cv2.dilate(busy.astype(np.uint8), np.ones((9, 9), np.uint8)) > 0
+    return plate, busy
 
 
 def load_scene_frames(spec: DataSpec, *, with_plate: bool = True) -> SceneFrames:
@@ -181,8 +187,7 @@ def load_scene_frames(spec: DataSpec, *, with_plate: bool = True) -> SceneFrames
         targets = [scene.targets(i) for i in range(start, end)]
     sf = SceneFrames(name=spec.name, images=images, targets=targets)
     if with_plate:
-        sf.plate = clean_plate(images)
-        sf.plate_busy = busy_mask(targets, sf.size)
+        sf.plate, sf.plate_busy = clean_plate(images, targets)
     log.info("%s: %d frames %dx%d, %d boxes", spec.name, len(images), *sf.size, sum(len(t) for t in targets))
     return sf
 

@@ -244,7 +244,9 @@ def make_layout(rng: np.random.Generator, size: tuple[int, int]) -> Layout:
     kinds = ["pole", "pole", "sign", "bench", "bin", "bollard", "bollard", "cone", "tree", "tree", "van", "box"]
     for _ in range(int(rng.integers(8, 22))):
         kind = str(rng.choice(kinds))
-        z = rng.uniform(zn * 1.05, zf * 1.0)
+        # big things (trees, vans) stand in the far half, as in PETS; small clutter anywhere
+        z_lo = zn + (0.45 if kind == "tree" else 0.3 if kind == "van" else 0.02) * (zf - zn)
+        z = rng.uniform(z_lo, zf)
         xm = rng.uniform(-1.1, 1.1) * cam.half_width_m(z)
         if kind in ("bollard", "cone") and rng.random() < 0.8:  # rows of bollards / cones along a walkway
             wk = walkways[int(rng.integers(len(walkways)))]

@@ -240,9 +240,17 @@ def build_template(
     kinds_arr = np.array(kinds)
     sizes_arr = np.array(sizes, float)
     return Template(
-        kinds=tuple(kinds), colours=tuple(colours), starts=tuple(starts), ends=tuple(ends),
-        sizes=sizes_arr, pts=np.array(pts, float), pt_stroke=pt_stroke, top_y=float(top_y),
-        kinds_arr=kinds_arr, pt_kind=kinds_arr[pt_stroke], pt_size=sizes_arr[pt_stroke],
+        kinds=tuple(kinds),
+        colours=tuple(colours),
+        starts=tuple(starts),
+        ends=tuple(ends),
+        sizes=sizes_arr,
+        pts=np.array(pts, float),
+        pt_stroke=pt_stroke,
+        top_y=float(top_y),
+        kinds_arr=kinds_arr,
+        pt_kind=kinds_arr[pt_stroke],
+        pt_size=sizes_arr[pt_stroke],
     )
 
 
@@ -291,8 +299,11 @@ def place(
     kind = np.concatenate([t.pt_kind for t in templates])
     size = np.concatenate([t.pt_size for t in templates]) * u_pt
     # lines: integer thickness >= 1 px (extends half of it); discs: radius >= 0.8 px; polygons: 0
-    r = np.where(kind == LINE_OP, np.maximum(np.floor(size + 0.5), 1.0) / 2.0,
-                 np.where(kind == DISC_OP, np.maximum(size, 0.8), 0.0))
+    r = np.where(
+        kind == LINE_OP,
+        np.maximum(np.floor(size + 0.5), 1.0) / 2.0,
+        np.where(kind == DISC_OP, np.maximum(size, 0.8), 0.0),
+    )
     left = np.minimum.reduceat(px[:, 0] - r, pstart)
     right = np.maximum.reduceat(px[:, 0] + r, pstart)
     top = np.minimum(np.minimum.reduceat(px[:, 1] - r, pstart), feet[:, 1] + np.array([t.top_y for t in templates]) * u)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import threading
 from collections import OrderedDict
 from dataclasses import dataclass
 
@@ -20,6 +21,8 @@ MIN_INSIDE_FRACTION = 0.25
 """A person is annotated when at least this share of its box is inside the frame ..."""
 MAX_HIDDEN_FRACTION = 0.6
 """... and no more than this share is hidden behind buildings or props."""
+TARGETS_CACHE = 20000
+"""Frames whose boxes are kept (boxes are cheap to recompute)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -54,7 +57,7 @@ class SyntheticScene(Scene):
         self._templates = person.TemplateCache()
         self._palettes: dict[int, np.ndarray] = {}
         self._not_ground = np.where(np.isinf(self.background.depth_m), 0, 255).astype(np.uint8)
-        self._static_sum = cv2.integral((self._not_ground > 0).astype(np.uint8))  # for "any prop here?" in O(1)
+        self._near_tiles = _min_tiles(self.background.depth_m, _TILE)  # nearest static depth per 16x16 tile
         w, h = cfg.size
         sigma = self.layout.lighting.noise_sigma
         self._noise: list[tuple[np.ndarray, np.ndarray]] = []
@@ -64,7 +67,8 @@ class SyntheticScene(Scene):
                 self._noise.append((np.clip(n, 0, 255).astype(np.uint8), np.clip(-n, 0, 255).astype(np.uint8)))
         self._frames: OrderedDict[int, np.ndarray] = OrderedDict()
         self._placed: OrderedDict[int, list[_Placed]] = OrderedDict()
-        self._targets: dict[int, tuple[Target, ...]] = {}
+        self._targets: OrderedDict[int, tuple[Target, ...]] = OrderedDict()
+        self._lock = threading.RLock()  # caches and template store are shared by threads (SITL, controller)
 
     # --- Scene API -----------------------------------------------------------------------------
     @property
@@ -81,25 +85,29 @@ class SyntheticScene(Scene):
 
     def frame(self, index: int) -> np.ndarray:
         self._check_index(index)
-        img = self._frames.get(index)
-        if img is not None:
-            self._frames.move_to_end(index)
+        with self._lock:
+            img = self._frames.get(index)
+            if img is not None:
+                self._frames.move_to_end(index)
+                return img
+            img = self._render(index)
+            img.flags.writeable = False
+            if self.config.cache_frames:
+                self._frames[index] = img
+                while len(self._frames) > self.config.cache_frames:
+                    self._frames.popitem(last=False)
             return img
-        img = self._render(index)
-        img.flags.writeable = False
-        if self.config.cache_frames:
-            self._frames[index] = img
-            while len(self._frames) > self.config.cache_frames:
-                self._frames.popitem(last=False)
-        return img
 
     def targets(self, index: int) -> tuple[Target, ...]:
         self._check_index(index)
-        got = self._targets.get(index)
-        if got is None:
-            got = tuple(Target(p.agent.id, _box(p.pose.extent)) for p in self._people(index) if p.annotated)
-            self._targets[index] = got
-        return got
+        with self._lock:
+            got = self._targets.get(index)
+            if got is None:
+                got = tuple(Target(p.agent.id, _box(p.pose.extent)) for p in self._people(index) if p.annotated)
+                self._targets[index] = got
+                while len(self._targets) > TARGETS_CACHE:
+                    self._targets.popitem(last=False)
+            return got
 
     # --- internals -------------------------------------------------------------------------
     def _people(self, index: int) -> list[_Placed]:
@@ -120,27 +128,46 @@ class SyntheticScene(Scene):
         lit_side = 0.0 if lt.shadow_strength < 0.15 or abs(sx) < 0.2 else (-1.0 if sx > 0 else 1.0)
         gain = np.asarray(lt.gain_bgr)
         cand: list[tuple] = []
-        for k in range(len(idx)):
+        # everyone's projection at once
+        zc = np.maximum(zs, 0.8)
+        fxs = cam.width / 2.0 + cam.focal_px * xs / zc
+        fys = cam.horizon_y + cam.focal_px * cam.height_m / zc
+        heights = np.array([self.agents[int(i)].look.height_m for i in idx])
+        hps = heights * cam.focal_px / zc
+        keep = (zs >= 0.8) & (fys >= -0.05 * hps) & (fys - hps <= h) & (fxs >= -0.5 * hps) & (fxs <= w + 0.5 * hps)
+        z2 = np.maximum(zs + hzs * 0.5, 0.8)
+        vxs = cam.width / 2.0 + cam.focal_px * (xs + hxs * 0.5) / z2 - fxs
+        vys = cam.horizon_y + cam.focal_px * cam.height_m / z2 - fys
+        norm = np.hypot(vxs, vys)
+        norm[norm == 0] = 1.0
+        walk = np.minimum(1.0, speeds * fps / 0.6)
+        lights = bg.light[np.clip(fys, 0, h - 1).astype(int), np.clip(fxs, 0, w - 1).astype(int)]
+        for k in np.nonzero(keep)[0].tolist():
             a = self.agents[int(idx[k])]
-            x, z, hx, hz = float(xs[k]), float(zs[k]), float(hxs[k]), float(hzs[k])
-            if z < 0.8:
-                continue
-            fx, fy = cam.project(x, z)
-            h_px = a.look.height_m * cam.px_per_m(z)
-            if fy < -0.05 * h_px or fy - h_px > h or fx < -0.5 * h_px or fx > w + 0.5 * h_px:
-                continue  # entirely outside the frame
-            ax, ay = cam.project(x + hx * 0.5, z + hz * 0.5)
-            vx, vy = ax - fx, ay - fy
-            n = math.hypot(vx, vy) or 1.0
-            walking = min(1.0, float(speeds[k]) * fps / 0.6)
+            light = float(lights[k])
             phase = a.phase0 + 2.0 * math.pi * float(arcs[k]) / a.look.stride_m
-            yi, xi = int(min(max(fy, 0), h - 1)), int(min(max(fx, 0), w - 1))
-            light = float(bg.light[yi, xi])
-            key = person.pose_key((vx / n, vy / n), walking, phase, lit_side if light > 0.8 else 0.0, h_px)
-            cand.append((a, x, z, fx, fy, h_px, light, self._templates.get(a.id, a.look, key)))
+            key = person.pose_key(
+                (float(vxs[k] / norm[k]), float(vys[k] / norm[k])),
+                float(walk[k]),
+                phase,
+                lit_side if light > 0.8 else 0.0,
+                float(hps[k]),
+            )
+            cand.append(
+                (
+                    a,
+                    float(xs[k]),
+                    float(zs[k]),
+                    float(fxs[k]),
+                    float(fys[k]),
+                    float(hps[k]),
+                    light,
+                    self._templates.get(a.id, a.look, key),
+                )
+            )
         poses = person.place(
             [c[7] for c in cand],
-            [self._palettes.setdefault(c[0].id, person.palette_with_hat(c[0].look)) for c in cand],
+            [self._palette(c[0]) for c in cand],
             np.array([(c[3], c[4]) for c in cand], float).reshape(-1, 2),
             np.array([c[5] for c in cand], float),
             np.array([gain * ((0.25 + 0.75 * c[6]) * 1.05) for c in cand], float).reshape(-1, 3),
@@ -152,13 +179,14 @@ class SyntheticScene(Scene):
             if inside <= 0:
                 continue
             annotated = inside >= MIN_INSIDE_FRACTION * area
-            if annotated:
-                c0, c1 = max(int(lft), 0), min(math.ceil(r), w)
-                r0, r1 = max(int(tp), 0), min(math.ceil(b), h)
-                if r0 < r1 and c0 < c1 and self._has_static(r0, r1, c0, c1):
-                    d = bg.depth_m[r0:r1, c0:c1]
-                    if float((d < z).mean()) > MAX_HIDDEN_FRACTION:
-                        annotated = False
+            c0, c1 = max(int(lft), 0), min(math.ceil(r), w)
+            r0, r1 = max(int(tp), 0), min(math.ceil(b), h)
+            if r0 < r1 and c0 < c1 and self._occluder_nearer(r0, r1, c0, c1, z):
+                hidden = float((bg.depth_m[r0:r1, c0:c1] < z).mean())
+                if hidden > 0.995:
+                    continue  # entirely behind a building or prop: not drawn, not annotated
+                if hidden > MAX_HIDDEN_FRACTION:
+                    annotated = False
             out.append(_Placed(agent=a, x_m=x, z_m=z, pose=pz, foot=(fx, fy), light=light, annotated=annotated))
         out.sort(key=lambda p: -p.z_m)
         self._placed[index] = out
@@ -166,44 +194,82 @@ class SyntheticScene(Scene):
             self._placed.popitem(last=False)
         return out
 
-    def _has_static(self, r0: int, r1: int, c0: int, c1: int) -> bool:
-        ii = self._static_sum
-        return ii.item(r1, c1) - ii.item(r0, c1) - ii.item(r1, c0) + ii.item(r0, c0) > 0
+    def _palette(self, a: Agent) -> np.ndarray:
+        pal = self._palettes.get(a.id)
+        if pal is None:
+            pal = self._palettes[a.id] = person.palette_with_hat(a.look)
+        return pal
 
-    def _render(self, index: int) -> np.ndarray:
+    def _occluder_nearer(self, r0: int, r1: int, c0: int, c1: int, z_m: float) -> bool:
+        """Might a building or prop nearer than ``z_m`` cover part of rows r0:r1, cols c0:c1?"""
+        t = self._near_tiles[r0 // _TILE : (r1 - 1) // _TILE + 1, c0 // _TILE : (c1 - 1) // _TILE + 1]
+        return bool(t.size) and float(t.min()) < z_m
+
+    def frame_region(self, index: int, window: Box) -> np.ndarray:
+        """Pixels of ``frame(index)`` inside ``window`` (integer corners, clipped to the frame).
+
+        Identical to cropping :meth:`frame`, but when the frame is not cached only the people,
+        shadows, blur and noise that touch the window are rendered (a 320x240 window costs a
+        fraction of a full frame).
+        """
+        self._check_index(index)
+        w, h = self.config.size
+        c0, r0 = max(int(window.left), 0), max(int(window.top), 0)
+        c1, r1 = min(int(window.right), w), min(int(window.bottom), h)
+        with self._lock:
+            img = self._frames.get(index)
+            if img is not None:
+                return np.array(img[r0:r1, c0:c1])
+            return self._render(index, (c0, r0, c1, r1))
+
+    def _render(self, index: int, region: tuple[int, int, int, int] | None = None) -> np.ndarray:
+        """Render the frame, or only ``region = (c0, r0, c1, r1)`` of it (the same pixels).
+
+        Shapes are always drawn at frame coordinates (OpenCV's polygon rasteriser is not exactly
+        translation invariant); a region only limits which people, shadows, blur and noise are done.
+        """
         bg = self.background
+        w, h = self.config.size
+        c0, r0, c1, r1 = region or (0, 0, w, h)
+        m = 2  # margin for the 3x3 blur
+        clip = (max(c0 - m, 0), max(r0 - m, 0), min(c1 + m, w), min(r1 + m, h))
+        ec0, er0, ec1, er1 = clip
         img = bg.image.copy()
         people = self._people(index)
-        h, w = img.shape[:2]
-        self._shadows(img, people)
+        self._shadows(img, people, clip)
         for p in people:
-            person.draw(img, p.pose)
             lft, tp, r, b = p.pose.extent
-            c0, c1 = max(int(lft) - 2, 0), min(math.ceil(r) + 2, w)
-            r0, r1 = max(int(tp) - 2, 0), min(math.ceil(b) + 2, h)
-            if c0 >= c1 or r0 >= r1 or not self._has_static(r0, r1, c0, c1):
+            pc0, pc1 = max(int(lft) - 2, ec0), min(math.ceil(r) + 2, ec1)
+            pr0, pr1 = max(int(tp) - 2, er0), min(math.ceil(b) + 2, er1)
+            if pc0 >= pc1 or pr0 >= pr1:
+                continue  # does not touch the region
+            person.draw(img, p.pose)
+            if not self._occluder_nearer(pr0, pr1, pc0, pc1, p.z_m):
                 continue
-            d = bg.depth_m[r0:r1, c0:c1]
-            hidden = d < p.z_m
-            if hidden.any():
-                img[r0:r1, c0:c1][hidden] = bg.image[r0:r1, c0:c1][hidden]
-        img = cv2.GaussianBlur(img, (3, 3), 0)
+            hidden = bg.depth_m[pr0:pr1, pc0:pc1] < p.z_m
+            np.copyto(img[pr0:pr1, pc0:pc1], bg.image[pr0:pr1, pc0:pc1], where=hidden[..., None])
+        out = cv2.GaussianBlur(img[er0:er1, ec0:ec1], (3, 3), 0)
         if self._noise:
             hsh = _mix(self.config.seed * 1_000_003 + index)  # per-frame noise offsets, order independent
             oy, ox, oy2, ox2 = hsh & 31, (hsh >> 5) & 31, (hsh >> 10) & 31, (hsh >> 15) & 31
             pos, neg = self._noise[(hsh >> 20) % len(self._noise)]
-            cv2.add(img, pos[oy : oy + h, ox : ox + w], dst=img)
-            cv2.subtract(img, neg[oy2 : oy2 + h, ox2 : ox2 + w], dst=img)
-        return img
+            cv2.add(out, pos[oy + er0 : oy + er1, ox + ec0 : ox + ec1], dst=out)
+            cv2.subtract(out, neg[oy2 + er0 : oy2 + er1, ox2 + ec0 : ox2 + ec1], dst=out)
+        if region is None:
+            return out
+        return np.ascontiguousarray(out[r0 - er0 : r1 - er0, c0 - ec0 : c1 - ec0])
 
-    def _shadows(self, img: np.ndarray, people: list[_Placed]) -> None:
-        """Darken the ground under and behind everyone: one keep-mask, one multiply."""
+    def _shadows(self, img: np.ndarray, people: list[_Placed], clip: tuple[int, int, int, int] | None = None) -> None:
+        """Darken the ground under and behind everyone: one keep-mask, one multiply per band of rows.
+
+        Only shadows touching ``clip = (c0, r0, c1, r1)`` are drawn, and only pixels inside it changed.
+        """
         if not people:
             return
         lt = self.layout.lighting
         cam = self.layout.camera
         h, w = img.shape[:2]
-        keep = np.full((h, w), 255, np.uint8)
+        k0, q0, k1, q1 = clip or (0, 0, w, h)
         ca, sa = math.cos(lt.sun_az_rad), math.sin(lt.sun_az_rad)
         nx, nz = -sa, ca
         x = np.array([p.x_m for p in people])
@@ -222,30 +288,56 @@ class SyntheticScene(Scene):
         ppm = cam.focal_px / z
         rx, ry = 0.3 * ppm, 0.1 * ppm
         cast = strength > 0.08
-        quads = (np.stack([ix, iy], axis=2) * person.ONE).astype(np.int32)
-        blob = (1.0 - np.maximum(strength, 0.3)) * 255
-        for i in range(len(people)):
-            if cast[i]:
-                cv2.fillConvexPoly(keep, quads[i], int(255 * (1 - strength[i])), cv2.LINE_8, person.SHIFT)
-            cv2.ellipse(keep, (int(fx[i] * 8), int(fy[i] * 8)), (max(1, int(rx[i] * 8)), max(1, int(ry[i] * 8))),
-                        0, 0, 360, int(blob[i]), -1, cv2.LINE_AA, 3)
         # per person: the box around its shadow quad and contact blob
         bx0 = np.minimum(np.where(cast[:, None], ix, fx[:, None]).min(axis=1), fx - rx)
         bx1 = np.maximum(np.where(cast[:, None], ix, fx[:, None]).max(axis=1), fx + rx)
         by0 = np.minimum(np.where(cast[:, None], iy, fy[:, None]).min(axis=1), fy - ry)
         by1 = np.maximum(np.where(cast[:, None], iy, fy[:, None]).max(axis=1), fy + ry)
+        touch = (bx1 + 2 >= k0) & (bx0 - 2 < k1) & (by1 + 2 >= q0) & (by0 - 2 < q1)
+        if not touch.any():
+            return
+        keep = np.full((h, w), 255, np.uint8)
+        quads = (np.stack([ix, iy], axis=2) * person.ONE).astype(np.int32)
+        blob = (1.0 - np.maximum(strength, 0.3)) * 255
+        for i in np.nonzero(touch)[0].tolist():
+            if cast[i]:
+                cv2.fillConvexPoly(keep, quads[i], int(255 * (1 - strength[i])), cv2.LINE_8, person.SHIFT)
+            cv2.ellipse(
+                keep,
+                (int(fx[i] * 8), int(fy[i] * 8)),
+                (max(1, int(rx[i] * 8)), max(1, int(ry[i] * 8))),
+                0,
+                0,
+                360,
+                int(blob[i]),
+                -1,
+                cv2.LINE_AA,
+                3,
+            )
+        bx0, bx1, by0, by1 = bx0[touch], bx1[touch], by0[touch], by1[touch]
         band = 48  # multiply only where shadows are: per band of rows, the span of the boxes touching it
-        for r0 in range(max(int(by0.min()) - 2, 0), min(int(by1.max()) + 3, h), band):
-            r1 = min(r0 + band, h)
+        for r0 in range(max(int(by0.min()) - 2, q0), min(int(by1.max()) + 3, q1), band):
+            r1 = min(r0 + band, q1)
             hit = (by1 + 2 >= r0) & (by0 - 2 < r1)
             if not hit.any():
                 continue
-            c0, c1 = max(int(bx0[hit].min()) - 2, 0), min(int(bx1[hit].max()) + 3, w)
+            c0, c1 = max(int(bx0[hit].min()) - 2, k0), min(int(bx1[hit].max()) + 3, k1)
             if c0 >= c1:
                 continue
             k = cv2.max(keep[r0:r1, c0:c1], self._not_ground[r0:r1, c0:c1])
             roi = img[r0:r1, c0:c1]
             cv2.multiply(roi, cv2.cvtColor(k, cv2.COLOR_GRAY2BGR), dst=roi, scale=1 / 255.0)
+
+
+_TILE = 16
+
+
+def _min_tiles(depth: np.ndarray, tile: int) -> np.ndarray:
+    """Minimum of ``depth`` over each ``tile`` x ``tile`` block (edges padded with inf)."""
+    h, w = depth.shape
+    ph, pw = -h % tile, -w % tile
+    d = np.pad(depth, ((0, ph), (0, pw)), constant_values=np.inf)
+    return d.reshape(d.shape[0] // tile, tile, d.shape[1] // tile, tile).min(axis=(1, 3))
 
 
 def _mix(x: int) -> int:
