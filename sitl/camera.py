@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from sitl.scene import Box
+from sitl.scene import Box, Scene
 from uav_tracker.errors import ConfigError
 from uav_tracker.geometry import FieldOfView, vertical_fov_deg
 from uav_tracker.types import AngleLimits
@@ -118,5 +118,23 @@ class VirtualCamera:
         x0, y0, w, h = int(win.left), int(win.top), int(win.width), int(win.height)
         crop = frame[y0 : y0 + h, x0 : x0 + w]
         if (w, h) != self.config.output_size:
+            crop = cv2.resize(crop, self.config.output_size, interpolation=cv2.INTER_AREA)
+        return np.ascontiguousarray(crop)
+
+    def render_scene(self, scene: Scene, index: int, pitch_deg: float, yaw_deg: float) -> np.ndarray:
+        """Same image as ``render(scene.frame(index), pitch_deg, yaw_deg)``, from ``scene.frame_region``.
+
+        Only the window is asked of the scene, which lets a procedural scene draw just that part.
+        """
+        if tuple(scene.frame_size) != tuple(self.scene_size):
+            raise ConfigError(
+                f"scene {scene.name} is {scene.frame_size[0]}x{scene.frame_size[1]}, "
+                f"camera expects {self.scene_size[0]}x{self.scene_size[1]}"
+            )
+        win = self.window(pitch_deg, yaw_deg)
+        crop = scene.frame_region(index, win)
+        if (crop.shape[1], crop.shape[0]) != self.window_size:
+            raise ConfigError(f"scene {scene.name}: region {crop.shape[1]}x{crop.shape[0]} is not the window {win}")
+        if tuple(self.window_size) != tuple(self.config.output_size):
             crop = cv2.resize(crop, self.config.output_size, interpolation=cv2.INTER_AREA)
         return np.ascontiguousarray(crop)

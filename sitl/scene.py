@@ -83,6 +83,18 @@ class Scene(ABC):
     def targets(self, index: int) -> tuple[Target, ...]:
         """The annotated targets of frame ``index`` (0-based)."""
 
+    def frame_region(self, index: int, window: Box) -> np.ndarray:
+        """Pixels of :meth:`frame` inside ``window`` (integer corners, clipped to the frame), a copy.
+
+        The default crops :meth:`frame`; scenes that can draw only part of a frame (the synthetic
+        one) override it with something cheaper that returns the same pixels.
+        """
+        img = self.frame(index)
+        h, w = img.shape[:2]
+        c0, r0 = max(int(window.left), 0), max(int(window.top), 0)
+        c1, r1 = min(int(window.right), w), min(int(window.bottom), h)
+        return np.array(img[r0:r1, c0:c1])
+
     def _check_index(self, index: int) -> None:
         if not 0 <= index < self.frame_count:
             raise IndexError(f"{self.name}: frame {index} outside 0..{self.frame_count - 1}")

@@ -372,7 +372,7 @@ class SitlVehicle:
             pitch, yaw = self.gimbal.pitch_deg, self.gimbal.yaw_deg
             status = self.manager.attitude_status(self._sample(), t_ms)
         self._mav.send(status)
-        image = self.camera.render(self.scene.frame(k), pitch, yaw)
+        image = self.camera.render_scene(self.scene, k, pitch, yaw)  # only the window is drawn / cropped
         window = self.camera.window(pitch, yaw)
         targets = self.scene.targets(k)
         truth = view_truth(targets, window)
@@ -393,6 +393,11 @@ class SitlVehicle:
             seen = self._answers
         taken = self._feed.put(frame)
         self.frames_delivered += 1
+        if k + 1 < self.frame_count:
+            # while the controller works on frame k: what frame k + 1 needs whatever the gimbal
+            # does (the synthetic scene places its people here; image files decode ahead on
+            # their own). The setpoint cannot be missed: ``seen`` was read before the put.
+            self.scene.targets(k + 1)
         if not self._feed.wait_taken(taken, None, self._stop):
             return
         with self._answer_cond:

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import csv
-from collections import defaultdict
-from functools import lru_cache
+import threading
+from collections import OrderedDict, defaultdict
+from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 
 import cv2
@@ -14,6 +15,10 @@ from sitl.scene import Box, Scene, Target
 from uav_tracker.errors import DataError
 
 IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".bmp")
+CACHE_FRAMES = 64
+"""Decoded frames kept (most recently used)."""
+PREFETCH_FRAMES = 4
+"""On sequential access (frame ``i`` right after ``i - 1``), frames ``i+1..i+4`` decode ahead on a thread."""
 
 
 def list_images(folder: Path) -> list[Path]:
@@ -66,7 +71,12 @@ def parse_mot_gt(path: Path, frame_count: int) -> dict[int, list[Target]]:
 
 
 class MotScene(Scene):
-    """A MOTChallenge folder. Frame ``i`` is the ``i``-th image in sorted order (gt frame ``i + 1``)."""
+    """A MOTChallenge folder. Frame ``i`` is the ``i``-th image in sorted order (gt frame ``i + 1``).
+
+    Decoded frames are cached; read in order, the next frames are decoded ahead on a background
+    thread (OpenCV releases the GIL while decoding), so a consumer working on frame ``i`` overlaps
+    with the decoding of ``i + 1``. The pixels are those of ``cv2.imread`` either way.
+    """
 
     def __init__(self, folder: Path, fps: float | None = None) -> None:
         folder = Path(folder)
@@ -82,7 +92,11 @@ class MotScene(Scene):
         first = read_image(self._images[0])
         self._size = (int(first.shape[1]), int(first.shape[0]))
         self._fps = fps or _read_seqinfo_fps(folder) or 7.0
-        self._cached = lru_cache(maxsize=64)(self._load)
+        self._cache: OrderedDict[int, np.ndarray] = OrderedDict()
+        self._pending: dict[int, Future[np.ndarray]] = {}
+        self._pool: ThreadPoolExecutor | None = None
+        self._last_index = -1
+        self._lock = threading.Lock()
 
     @property
     def frame_count(self) -> int:
@@ -104,7 +118,43 @@ class MotScene(Scene):
 
     def frame(self, index: int) -> np.ndarray:
         self._check_index(index)
-        return self._cached(index)
+        with self._lock:
+            img = self._cache.get(index)
+            if img is not None:
+                self._cache.move_to_end(index)
+            pending = self._pending.pop(index, None) if img is None else None
+            sequential = index == self._last_index + 1
+            self._last_index = index
+        if img is None:
+            img = pending.result() if pending is not None else self._load(index)
+            with self._lock:
+                self._cache[index] = img
+                while len(self._cache) > CACHE_FRAMES:
+                    self._cache.popitem(last=False)
+        if sequential:
+            self._prefetch(range(index + 1, min(index + 1 + PREFETCH_FRAMES, self.frame_count)))
+        return img
+
+    def _prefetch(self, indices: range) -> None:
+        """Start decoding ``indices`` (those neither cached nor pending) on the background thread."""
+        with self._lock:
+            for j in indices:
+                if j in self._cache or j in self._pending:
+                    continue
+                if self._pool is None:
+                    self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix=f"mot-{self.name}")
+                self._pending[j] = self._pool.submit(self._load, j)
+
+    def close(self) -> None:
+        """Stop decoding ahead and drop the cache."""
+        with self._lock:
+            pool, self._pool = self._pool, None
+            for fut in self._pending.values():
+                fut.cancel()
+            self._pending.clear()
+            self._cache.clear()
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
 
     def targets(self, index: int) -> tuple[Target, ...]:
         self._check_index(index)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import logging
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -56,7 +57,9 @@ def export_onnx(model: C3Net, out: str | Path, *, metadata: dict[str, str] | Non
     model = model.eval().float().cpu()
     w, h = model.config.input_size
     buf = io.BytesIO()
-    with torch.no_grad():
+    # The TorchScript exporter: the torch.export-based one needs onnxscript, not a dependency here.
+    with torch.no_grad(), warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
         torch.onnx.export(
             model, (torch.zeros(1, 3, h, w),), buf, input_names=[INPUT_NAME], output_names=[OUTPUT_NAME],
             opset_version=OPSET, dynamic_axes={INPUT_NAME: {0: "batch"}, OUTPUT_NAME: {0: "batch"}},

@@ -49,15 +49,42 @@ class Template:
 
 
 @dataclass(slots=True)
+class _Batch:
+    """Drawing data of everyone placed by one :func:`place` call (turned into lists only when drawn)."""
+
+    fixed: np.ndarray  # (M, 2) int32 fixed-point points of all templates
+    thick: np.ndarray  # (S,) int32 per stroke: line thickness px, or disc radius in fixed point
+    cols: np.ndarray  # (N, 11, 3) int32 palette per person
+    pstart: list[int]
+    sstart: list[int]
+
+
+@dataclass(slots=True)
 class Pose:
     """A template placed in the frame: ``extent = (left, top, right, bottom)`` in pixels."""
 
     template: Template
-    pts_fixed: np.ndarray  # (M, 2) int32, fixed point
-    pts_list: list[list[int]]
-    thick: list[int]  # per stroke: line thickness px, or disc radius in fixed point
-    colours: list[tuple[int, int, int]]
+    batch: _Batch
+    index: int  # in the batch
     extent: tuple[float, float, float, float]
+
+    @property
+    def pts_fixed(self) -> np.ndarray:
+        """(M, 2) int32 fixed-point points."""
+        p0 = self.batch.pstart[self.index]
+        return self.batch.fixed[p0 : p0 + len(self.template.pts)]
+
+    @property
+    def thick(self) -> list[int]:
+        """Per stroke: line thickness px, or disc radius in fixed point."""
+        s0 = self.batch.sstart[self.index]
+        return self.batch.thick[s0 : s0 + len(self.template.kinds)].tolist()
+
+    @property
+    def colours(self) -> list[tuple[int, int, int]]:
+        """Per stroke: BGR colour."""
+        ci = self.batch.cols[self.index].tolist()
+        return [tuple(ci[c]) for c in self.template.colours]  # type: ignore[misc]
 
 
 def build_template(
@@ -309,29 +336,19 @@ def place(
     top = np.minimum(np.minimum.reduceat(px[:, 1] - r, pstart), feet[:, 1] + np.array([t.top_y for t in templates]) * u)
     bottom = np.maximum.reduceat(px[:, 1] + r, pstart)
     fixed = (px * ONE).astype(np.int32)
-    fixed_list = fixed.tolist()
     skind = np.concatenate([t.kinds_arr for t in templates])
     ssize = np.concatenate([t.sizes for t in templates]) * np.repeat(u, nstr)
     thick = np.where(skind == LINE_OP, np.maximum(np.floor(ssize + 0.5), 1.0), np.maximum(ssize, 0.8) * ONE)
-    thick_list = thick.astype(np.int32).tolist()
     pal = np.stack(palettes) * light_bgr[:, None, :] * _PALETTE_K[None]
-    cols = np.minimum(pal, 255.0).astype(np.int32).tolist()
+    batch = _Batch(
+        fixed=fixed,
+        thick=thick.astype(np.int32),
+        cols=np.minimum(pal, 255.0).astype(np.int32),
+        pstart=pstart.tolist(),
+        sstart=sstart.tolist(),
+    )
     ext = np.stack([left, top, right, bottom], axis=1).tolist()
-    out = []
-    for i, t in enumerate(templates):
-        p0, s0 = int(pstart[i]), int(sstart[i])
-        ci = cols[i]
-        out.append(
-            Pose(
-                template=t,
-                pts_fixed=fixed[p0 : p0 + len(t.pts)],
-                pts_list=fixed_list[p0 : p0 + len(t.pts)],
-                thick=thick_list[s0 : s0 + len(t.kinds)],
-                colours=[tuple(ci[c]) for c in t.colours],  # type: ignore[misc]
-                extent=tuple(ext[i]),  # type: ignore[arg-type]
-            )
-        )
-    return out
+    return [Pose(template=t, batch=batch, index=i, extent=tuple(ext[i])) for i, t in enumerate(templates)]  # type: ignore[arg-type]
 
 
 def palette_with_hat(look: Appearance) -> np.ndarray:
@@ -343,12 +360,14 @@ def draw(img: np.ndarray, p: Pose) -> None:
     """Paint ``p`` into ``img`` (the frame is blurred afterwards, so only discs are anti-aliased)."""
     t = p.template
     pts = p.pts_fixed
-    pl = p.pts_list
+    pl = pts.tolist()
+    colours = p.colours
+    thick = p.thick
     for i, kind in enumerate(t.kinds):
         s = t.starts[i]
         if kind == LINE_OP:
-            cv2.line(img, pl[s], pl[s + 1], p.colours[i], p.thick[i], LINE, SHIFT)
+            cv2.line(img, pl[s], pl[s + 1], colours[i], thick[i], LINE, SHIFT)
         elif kind == POLY_OP:
-            cv2.fillConvexPoly(img, pts[s : t.ends[i]], p.colours[i], LINE, SHIFT)
+            cv2.fillConvexPoly(img, pts[s : t.ends[i]], colours[i], LINE, SHIFT)
         else:
-            cv2.circle(img, pl[s], p.thick[i], p.colours[i], -1, AA, SHIFT)
+            cv2.circle(img, pl[s], thick[i], colours[i], -1, AA, SHIFT)

@@ -54,6 +54,7 @@ class SyntheticScene(Scene):
             r_crowd, self.layout, cfg.frames, cfg.fps, cfg.mean_people, cfg.quiet_fraction, cfg.group_fraction
         )
         self._crowd = Crowd(self.agents)
+        self._heights = np.array([a.look.height_m for a in self.agents], float)
         self._templates = person.TemplateCache()
         self._palettes: dict[int, np.ndarray] = {}
         self._not_ground = np.where(np.isinf(self.background.depth_m), 0, 255).astype(np.uint8)
@@ -132,7 +133,7 @@ class SyntheticScene(Scene):
         zc = np.maximum(zs, 0.8)
         fxs = cam.width / 2.0 + cam.focal_px * xs / zc
         fys = cam.horizon_y + cam.focal_px * cam.height_m / zc
-        heights = np.array([self.agents[int(i)].look.height_m for i in idx])
+        heights = self._heights[idx]
         hps = heights * cam.focal_px / zc
         keep = (zs >= 0.8) & (fys >= -0.05 * hps) & (fys - hps <= h) & (fxs >= -0.5 * hps) & (fxs <= w + 0.5 * hps)
         z2 = np.maximum(zs + hzs * 0.5, 0.8)
@@ -142,29 +143,28 @@ class SyntheticScene(Scene):
         norm[norm == 0] = 1.0
         walk = np.minimum(1.0, speeds * fps / 0.6)
         lights = bg.light[np.clip(fys, 0, h - 1).astype(int), np.clip(fxs, 0, w - 1).astype(int)]
-        for k in np.nonzero(keep)[0].tolist():
-            a = self.agents[int(idx[k])]
-            light = float(lights[k])
-            phase = a.phase0 + 2.0 * math.pi * float(arcs[k]) / a.look.stride_m
-            key = person.pose_key(
-                (float(vxs[k] / norm[k]), float(vys[k] / norm[k])),
-                float(walk[k]),
-                phase,
-                lit_side if light > 0.8 else 0.0,
-                float(hps[k]),
-            )
-            cand.append(
-                (
-                    a,
-                    float(xs[k]),
-                    float(zs[k]),
-                    float(fxs[k]),
-                    float(fys[k]),
-                    float(hps[k]),
-                    light,
-                    self._templates.get(a.id, a.look, key),
-                )
-            )
+        # per person below: plain Python floats (the same float64 values as the arrays hold)
+        sel = np.nonzero(keep)[0]
+        agents = self.agents
+        templates = self._templates
+        lit_light = lit_side
+        for i, hx, hy, wk, light, arc, x, z, fx, fy, hp in zip(
+            idx[sel].tolist(),
+            (vxs[sel] / norm[sel]).tolist(),
+            (vys[sel] / norm[sel]).tolist(),
+            walk[sel].tolist(),
+            lights[sel].tolist(),
+            arcs[sel].tolist(),
+            xs[sel].tolist(),
+            zs[sel].tolist(),
+            fxs[sel].tolist(),
+            fys[sel].tolist(),
+            hps[sel].tolist(),
+        ):
+            a = agents[i]
+            phase = a.phase0 + 2.0 * math.pi * arc / a.look.stride_m
+            key = person.pose_key((hx, hy), wk, phase, lit_light if light > 0.8 else 0.0, hp)
+            cand.append((a, x, z, fx, fy, hp, light, templates.get(a.id, a.look, key)))
         poses = person.place(
             [c[7] for c in cand],
             [self._palette(c[0]) for c in cand],
@@ -172,22 +172,40 @@ class SyntheticScene(Scene):
             np.array([c[5] for c in cand], float),
             np.array([gain * ((0.25 + 0.75 * c[6]) * 1.05) for c in cand], float).reshape(-1, 3),
         )
-        for (a, x, z, fx, fy, _, light, _), pz in zip(cand, poses):
-            lft, tp, r, b = pz.extent
-            area = (r - lft) * (b - tp)
-            inside = max(0.0, min(r, w) - max(lft, 0)) * max(0.0, min(b, h) - max(tp, 0))
-            if inside <= 0:
-                continue
-            annotated = inside >= MIN_INSIDE_FRACTION * area
-            c0, c1 = max(int(lft), 0), min(math.ceil(r), w)
-            r0, r1 = max(int(tp), 0), min(math.ceil(b), h)
-            if r0 < r1 and c0 < c1 and self._occluder_nearer(r0, r1, c0, c1, z):
-                hidden = float((bg.depth_m[r0:r1, c0:c1] < z).mean())
-                if hidden > 0.995:
-                    continue  # entirely behind a building or prop: not drawn, not annotated
-                if hidden > MAX_HIDDEN_FRACTION:
-                    annotated = False
-            out.append(_Placed(agent=a, x_m=x, z_m=z, pose=pz, foot=(fx, fy), light=light, annotated=annotated))
+        if poses:
+            # extents, share inside the frame and the pixel span of everyone at once (same values as
+            # per person: min/max/truncation are exact)
+            ext = np.array([pz.extent for pz in poses])
+            lft, tp, rgt, btm = ext[:, 0], ext[:, 1], ext[:, 2], ext[:, 3]
+            area = (rgt - lft) * (btm - tp)
+            inside = np.maximum(0.0, np.minimum(rgt, w) - np.maximum(lft, 0)) * np.maximum(
+                0.0, np.minimum(btm, h) - np.maximum(tp, 0)
+            )
+            annotated_l = (inside >= MIN_INSIDE_FRACTION * area).tolist()
+            c0s = np.maximum(np.trunc(lft), 0).astype(int).tolist()
+            c1s = np.minimum(np.ceil(rgt), w).astype(int).tolist()
+            r0s = np.maximum(np.trunc(tp), 0).astype(int).tolist()
+            r1s = np.minimum(np.ceil(btm), h).astype(int).tolist()
+            inside_l = (inside > 0).tolist()
+            near = self._near_tiles
+            depth = bg.depth_m
+            for j, (a, x, z, fx, fy, _, light, _) in enumerate(cand):
+                if not inside_l[j]:
+                    continue
+                annotated = annotated_l[j]
+                c0, c1, r0, r1 = c0s[j], c1s[j], r0s[j], r1s[j]
+                if r0 < r1 and c0 < c1:
+                    t = near[r0 // _TILE : (r1 - 1) // _TILE + 1, c0 // _TILE : (c1 - 1) // _TILE + 1]
+                    if t.size and float(_amin(t, axis=None)) < z:  # a building or prop nearer may cover it
+                        hid = depth[r0:r1, c0:c1] < z
+                        hidden = np.count_nonzero(hid) / hid.size  # == hid.mean(), without its overhead
+                        if hidden > 0.995:
+                            continue  # entirely behind a building or prop: not drawn, not annotated
+                        if hidden > MAX_HIDDEN_FRACTION:
+                            annotated = False
+                out.append(
+                    _Placed(agent=a, x_m=x, z_m=z, pose=poses[j], foot=(fx, fy), light=light, annotated=annotated)
+                )
         out.sort(key=lambda p: -p.z_m)
         self._placed[index] = out
         while len(self._placed) > max(self.config.cache_frames, 8):
@@ -203,7 +221,7 @@ class SyntheticScene(Scene):
     def _occluder_nearer(self, r0: int, r1: int, c0: int, c1: int, z_m: float) -> bool:
         """Might a building or prop nearer than ``z_m`` cover part of rows r0:r1, cols c0:c1?"""
         t = self._near_tiles[r0 // _TILE : (r1 - 1) // _TILE + 1, c0 // _TILE : (c1 - 1) // _TILE + 1]
-        return bool(t.size) and float(t.min()) < z_m
+        return bool(t.size) and float(_amin(t, axis=None)) < z_m
 
     def frame_region(self, index: int, window: Box) -> np.ndarray:
         """Pixels of ``frame(index)`` inside ``window`` (integer corners, clipped to the frame).
@@ -330,6 +348,7 @@ class SyntheticScene(Scene):
 
 
 _TILE = 16
+_amin = np.minimum.reduce  # ndarray.min() without the Python wrapper (same value)
 
 
 def _min_tiles(depth: np.ndarray, tile: int) -> np.ndarray:
