@@ -99,14 +99,18 @@ def build_template(
     starts: list[int] = []
     ends: list[int] = []
     sizes: list[float] = []
-    pts: list[tuple[float, float]] = []
+    flat: list[float] = []  # x0, y0, x1, y1, ... (a flat list converts to an array much faster)
+    stroke_of: list[int] = []  # per point: its stroke
 
     def add(kind: int, points: list[tuple[float, float]], size: float, colour: int) -> None:
+        starts.append(len(stroke_of))
+        stroke_of.extend([len(kinds)] * len(points))
+        for x, y in points:
+            flat.append(x)
+            flat.append(y)
+        ends.append(len(stroke_of))
         kinds.append(kind)
         colours.append(colour)
-        starts.append(len(pts))
-        pts.extend(points)
-        ends.append(len(pts))
         sizes.append(size)
 
     def L(x0, y0, x1, y1, t, c):  # type: ignore[no-untyped-def]  # noqa: N802
@@ -263,7 +267,7 @@ def build_template(
         )
         top_y = head_y - r_head * 1.25
 
-    pt_stroke = np.repeat(np.arange(len(kinds)), np.array(ends) - np.array(starts))
+    pt_stroke = np.array(stroke_of, dtype=np.int64)
     kinds_arr = np.array(kinds)
     sizes_arr = np.array(sizes, float)
     return Template(
@@ -272,7 +276,7 @@ def build_template(
         starts=tuple(starts),
         ends=tuple(ends),
         sizes=sizes_arr,
-        pts=np.array(pts, float),
+        pts=np.array(flat, float).reshape(-1, 2),
         pt_stroke=pt_stroke,
         top_y=float(top_y),
         kinds_arr=kinds_arr,

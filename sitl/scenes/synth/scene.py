@@ -69,6 +69,7 @@ class SyntheticScene(Scene):
         self._frames: OrderedDict[int, np.ndarray] = OrderedDict()
         self._placed: OrderedDict[int, list[_Placed]] = OrderedDict()
         self._targets: OrderedDict[int, tuple[Target, ...]] = OrderedDict()
+        self._canvas = np.empty_like(self.background.image)  # _render's drawing buffer (under the lock)
         self._lock = threading.RLock()  # caches and template store are shared by threads (SITL, controller)
 
     # --- Scene API -----------------------------------------------------------------------------
@@ -165,12 +166,13 @@ class SyntheticScene(Scene):
             phase = a.phase0 + 2.0 * math.pi * arc / a.look.stride_m
             key = person.pose_key((hx, hy), wk, phase, lit_light if light > 0.8 else 0.0, hp)
             cand.append((a, x, z, fx, fy, hp, light, templates.get(a.id, a.look, key)))
+        shade = (0.25 + 0.75 * lights[sel].astype(float)) * 1.05
         poses = person.place(
             [c[7] for c in cand],
             [self._palette(c[0]) for c in cand],
-            np.array([(c[3], c[4]) for c in cand], float).reshape(-1, 2),
-            np.array([c[5] for c in cand], float),
-            np.array([gain * ((0.25 + 0.75 * c[6]) * 1.05) for c in cand], float).reshape(-1, 3),
+            np.stack([fxs[sel], fys[sel]], axis=1).reshape(-1, 2),
+            hps[sel].astype(float),
+            (gain[None, :] * shade[:, None]).reshape(-1, 3),
         )
         if poses:
             # extents, share inside the frame and the pixel span of everyone at once (same values as
@@ -252,7 +254,10 @@ class SyntheticScene(Scene):
         m = 2  # margin for the 3x3 blur
         clip = (max(c0 - m, 0), max(r0 - m, 0), min(c1 + m, w), min(r1 + m, h))
         ec0, er0, ec1, er1 = clip
-        img = bg.image.copy()
+        # a reused full-size canvas: only ``clip`` is reset to the background and read back below
+        # (people drawn past it leave pixels no later render reads before resetting them)
+        img = self._canvas
+        np.copyto(img[er0:er1, ec0:ec1], bg.image[er0:er1, ec0:ec1])
         people = self._people(index)
         self._shadows(img, people, clip)
         for p in people:
