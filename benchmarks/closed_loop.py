@@ -48,6 +48,11 @@ def main() -> int:
     logging.basicConfig(level=logging.WARNING)
 
     factories = {m: steering_factory(m, model=args.model) for m in args.methods}
+    from uav_tracker.model.predictor import DEFAULT_MODEL_PATH, file_hash
+
+    model_path = Path(args.model) if args.model else DEFAULT_MODEL_PATH
+    model_hash = file_hash(model_path)[:16] if model_path.is_file() else "n/a"
+    model_path = model_path.relative_to(REPO) if model_path.is_relative_to(REPO) else model_path
     rows: list[dict] = []
     t_start = time.perf_counter()
     for name in args.scenes:
@@ -82,9 +87,12 @@ def main() -> int:
         "`python benchmarks/closed_loop.py` — real replays (SITL + controller over UDP on 127.0.0.1, lock-step), "
         "all from the scene centre. Targets = average targets in the FoV per frame; monitoring = % of frames "
         "with at least one target in view; distance = mean distance of the visible targets' centroid from "
-        "the image centre (320x240 window) over monitored frames; fps = controller steps per second.",
+        "the image centre (320x240 window) over monitored frames; fps = controller steps per second "
+        "(scene preloaded into memory: it times the loop, not JPEG decoding).",
         "",
         PAPER,
+        "",
+        f"Model: `{model_path}` (sha256 {model_hash}); {time.strftime('%Y-%m-%d %H:%M UTC', time.gmtime())}.",
         "",
         "| scene | gimbal | flavour | method | targets | monitoring % | distance px | frames | fps |",
         "|---|---|---|---|---:|---:|---:|---:|---:|",
