@@ -183,6 +183,7 @@ def run_replay(
         feed = sitl.lockstep_feed()
         feed.open()
         steering = steering_factory(sitl)
+        recorder.record_run_info({"steering": steering.run_info()})
         controller = Controller(feed, steering, link, config.controller_config(), recorder)
         t0 = time.perf_counter()
         stats = controller.run(on_step=on_step)

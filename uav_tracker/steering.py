@@ -40,6 +40,10 @@ class SteeringMethod(ABC):
         """Per-stage latency of the last :meth:`predict` (e.g. ``resize``, ``infer``); may be empty."""
         return {}
 
+    def run_info(self) -> dict[str, Any]:
+        """What a flight log records about this method (name; model path and hash where there is one)."""
+        return {"method": self.name}
+
 
 class C3NetSteering(SteeringMethod):
     """C3Net through a :class:`Predictor` (onnxruntime by default, torch optional).
@@ -80,6 +84,14 @@ class C3NetSteering(SteeringMethod):
     @property
     def last_latency_ms(self) -> Mapping[str, float]:
         return self._latency
+
+    def run_info(self) -> dict[str, Any]:
+        return {
+            "method": self.name,
+            "model_path": str(getattr(self.predictor, "path", "")),
+            "model_hash": getattr(self.predictor, "model_hash", ""),
+            "backend": getattr(self.predictor, "name", type(self.predictor).__name__),
+        }
 
 
 def _staged_predictor(predictor: Any) -> tuple[Callable[..., Any], Any] | None:

@@ -7,7 +7,8 @@ import json
 import sys
 from typing import Any
 
-from uav_tracker.cli.run import add_controller_arguments, controller_config_from_args, open_log
+from uav_tracker.cli._log_args import open_log
+from uav_tracker.cli.run import add_controller_arguments, controller_config_from_args
 
 EPILOG = """examples:
   uav-tracker replay synthetic --frames 300                 # the README's main job
@@ -98,7 +99,7 @@ def main(args: argparse.Namespace) -> int:
     )
     factory = steering_factory(args.method, model=args.model, backend=args.backend, threads=args.threads)
     scene = open_scene(_scene_spec(args))
-    recorder = open_log(args.log)
+    recorder = open_log(args)
     total = scene.frame_count if args.frames is None else min(args.frames, scene.frame_count)
     bar = None
     if not args.no_progress:

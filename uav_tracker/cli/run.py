@@ -10,9 +10,9 @@ import time
 from types import FrameType
 from typing import Any
 
-from uav_tracker.errors import ConfigError, MissingDependencyError
+from uav_tracker.cli._log_args import add_log_arguments, open_log
+from uav_tracker.errors import ConfigError
 from uav_tracker.geometry import FieldOfView, vertical_fov_deg
-from uav_tracker.recording import NullRecorder, Recorder
 
 EPILOG = """examples:
   uav-tracker run --connect udpin:0.0.0.0:14550 --video udp://127.0.0.1:5600
@@ -41,7 +41,7 @@ def add_controller_arguments(p: argparse.ArgumentParser) -> None:
         default="auto",
         help="gimbal protocol: auto (v2, legacy fallback), v2 only, legacy DO_MOUNT_CONTROL",
     )
-    p.add_argument("--log", metavar="FILE.mcap", default=None, help="record the run to an MCAP flight log")
+    add_log_arguments(p)
 
 
 def controller_config_from_args(args: argparse.Namespace, fov: FieldOfView) -> Any:
@@ -56,17 +56,6 @@ def controller_config_from_args(args: argparse.Namespace, fov: FieldOfView) -> A
         dead_band=args.dead_band,
         wma_k=args.wma_k,
     )
-
-
-def open_log(path: str | None) -> Recorder:
-    """The MCAP recorder for ``--log`` (a NullRecorder without it)."""
-    if path is None:
-        return NullRecorder()
-    try:
-        from uav_tracker.log import open_recorder
-    except ModuleNotFoundError as e:
-        raise MissingDependencyError(f"--log {path}: the MCAP recorder (uav_tracker.log) is not available: {e}") from e
-    return open_recorder(path)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -176,7 +165,7 @@ def main(args: argparse.Namespace) -> int:
         else C3NetSteering.from_path(args.model, backend=args.backend, threads=args.threads)
     )
     source = open_source(args.video, loop=args.loop, fps=args.fps)
-    recorder = open_log(args.log)
+    recorder = open_log(args)
     stop = threading.Event()
 
     def on_signal(signum: int, _frame: FrameType | None) -> None:
@@ -191,8 +180,7 @@ def main(args: argparse.Namespace) -> int:
                 "command": "run",
                 "connect": args.connect,
                 "video": args.video,
-                "model": args.model,
-                "method": args.method,
+                "steering": steering.run_info(),
                 "fov_h_deg": fov.h_deg,
                 "fov_v_deg": fov.v_deg,
                 "protocol": args.protocol,

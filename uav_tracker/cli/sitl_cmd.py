@@ -8,7 +8,8 @@ import signal
 import threading
 from typing import Any
 
-from uav_tracker.errors import ConfigError, MissingDependencyError
+from uav_tracker.cli._log_args import add_log_arguments, open_log
+from uav_tracker.errors import ConfigError
 
 EPILOG = """examples:
   uav-tracker sitl synthetic --mavlink udpout:127.0.0.1:14550 --video http://127.0.0.1:5600/video.mjpg
@@ -72,24 +73,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--initial-yaw", type=float, default=0.0, help="initial gimbal yaw [deg] (default 0)")
     p.add_argument("--sysid", type=int, default=1, help="MAVLink system id of the vehicle (default 1)")
     p.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
-    p.add_argument("--log", metavar="FILE.mcap", default=None, help="record the run (MAVLink, frames, truth) to MCAP")
+    add_log_arguments(p)
     p.set_defaults(func=main)
-
-
-def _open_recorder(path: str | None) -> Any:
-    from uav_tracker.recording import NullRecorder
-
-    if path is None:
-        return NullRecorder()
-    try:
-        from uav_tracker.log import open_recorder
-    except ModuleNotFoundError as e:
-        if e.name and e.name.startswith("uav_tracker.log"):
-            raise MissingDependencyError(
-                "--log needs the MCAP recorder (uav_tracker.log), which is not installed"
-            ) from e
-        raise
-    return open_recorder(path)
 
 
 def main(args: argparse.Namespace) -> int:
@@ -115,7 +100,7 @@ def main(args: argparse.Namespace) -> int:
         system_id=args.sysid,
     )
     scene = open_scene(spec)
-    recorder = _open_recorder(args.log)
+    recorder = open_log(args)
     sitl = SitlVehicle(scene, cfg, recorder=recorder)
     interrupted = threading.Event()
 
