@@ -3,7 +3,7 @@
 Every run is a real replay (SITL + controller over UDP on 127.0.0.1, lock-step), from the same
 initial camera position (the scene centre), for each scene x gimbal (ideal, realistic) x flavour
 (ardupilot, px4) x method (c3net, oracle, static). Writes a markdown table (default
-/work/notes/closed_loop.md) and prints it.
+benchmarks/closed_loop.md) and prints it. Real data: $UAV_TRACKER_DATA or ../shared/data.
 
     python benchmarks/closed_loop.py                       # all scenes found, full length
     python benchmarks/closed_loop.py --scenes synthetic --frames 100 --out /tmp/cl.md
@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import sys
 import time
 from pathlib import Path
@@ -25,7 +26,7 @@ from sitl.scenes import SceneSpec, open_scene  # noqa: E402
 from uav_tracker.bench.controller import PreloadedScene  # noqa: E402
 from uav_tracker.replay import ReplayConfig, run_replay, steering_factory  # noqa: E402
 
-DATA = REPO.parent / "shared" / "data"
+DATA = Path(os.environ.get("UAV_TRACKER_DATA", REPO.parent / "shared" / "data"))
 SCENES = {
     "PETS2009-S2L2": str(DATA / "PETS2009" / "S2L2"),
     "TUD-Stadtmitte": str(DATA / "MOT15" / "TUD-Stadtmitte"),
@@ -42,7 +43,7 @@ def main() -> int:
     p.add_argument("--flavours", nargs="*", default=["ardupilot", "px4"], help="autopilot flavours")
     p.add_argument("--frames", type=int, default=None, help="frames per run (default: whole scene; synthetic 300)")
     p.add_argument("--model", default=None, help="C3Net model (default: models/c3net.onnx)")
-    p.add_argument("--out", default="/work/notes/closed_loop.md", help="markdown output file")
+    p.add_argument("--out", default=str(REPO / "benchmarks" / "closed_loop.md"), help="markdown output file")
     p.add_argument("--json-out", default=None, help="also write the raw results as JSON")
     args = p.parse_args()
     logging.basicConfig(level=logging.WARNING)

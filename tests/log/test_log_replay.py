@@ -105,9 +105,9 @@ def test_fixture_flight_replays_against_its_recorded_commands(capsys) -> None:
     r = json.loads(capsys.readouterr().out)
     assert r["frames_replayed"] > 10 and r["frames_compared"] == r["frames_replayed"]
     assert r["recorded_model_hash"], "the fixture names the model it was recorded with"
-    if r["recorded_model_hash"] != r["model_hash"]:
-        pytest.skip(f"shipped model changed since the fixture was recorded ({r['recorded_model_hash']} -> "
-                    f"{r['model_hash']}): regenerate it with tests/fixtures/make_flight_log.py")
+    assert r["recorded_model_hash"] == r["model_hash"], (
+        f"shipped model changed since the fixture was recorded ({r['recorded_model_hash']} -> "
+        f"{r['model_hash']}): regenerate it with tests/fixtures/make_flight_log.py")
     # Same model: only JPEG compression (quality 60) separates the replay from the flight.
     assert r["raw_diff"]["mean_x"] < 0.02 and r["raw_diff"]["mean_y"] < 0.03
     assert r["angle_diff_deg"]["max_pitch"] < 2.0 and r["angle_diff_deg"]["max_yaw"] < 2.0

@@ -31,7 +31,7 @@ COMMAND_MODULES = (
 EPILOG = """examples:
   uav-tracker replay synthetic --frames 300            # closed loop against the SITL
   uav-tracker scene preview synthetic --frame 0 --out preview.png
-  uav-tracker run --connect udpin:0.0.0.0:14550 --video udp://127.0.0.1:5600
+  uav-tracker run --connect udpin:0.0.0.0:14550 --video http://127.0.0.1:5600/video.mjpg
 """
 
 

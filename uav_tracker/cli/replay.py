@@ -54,7 +54,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Start the SITL (autopilot + gimbal manager + virtual camera) on a scene and the "
         "controller, connected over real MAVLink/UDP on 127.0.0.1 in lock-step, run the whole scene and "
         "print the paper's monitoring metrics: average targets in the field of view, monitoring time "
-        "[%% of frames with a target] and average centroid distance [px], with frames and frames/s.",
+        "[% of frames with a target] and average centroid distance [px], with frames and frames/s.",
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
