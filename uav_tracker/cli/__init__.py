@@ -75,6 +75,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UavTrackerError as e:
         print(f"uav-tracker: error: {e}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # e.g. `uav-tracker log info x.mcap | head`
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except KeyboardInterrupt:
         print("uav-tracker: interrupted", file=sys.stderr)
         return 130
