@@ -70,28 +70,24 @@ def parse_mot_gt(path: Path, frame_count: int) -> dict[int, list[Target]]:
     return out
 
 
-class MotScene(Scene):
-    """A MOTChallenge folder. Frame ``i`` is the ``i``-th image in sorted order (gt frame ``i + 1``).
+class ImageSequenceScene(Scene):
+    """Annotated frames stored as one image file each, sorted by name.
+
+    The base of the MOT, PETS XML and VisDrone loaders, which differ only in how they find the
+    files and parse the annotations.
 
     Decoded frames are cached; read in order, the next frames are decoded ahead on a background
     thread (OpenCV releases the GIL while decoding), so a consumer working on frame ``i`` overlaps
     with the decoding of ``i + 1``. The pixels are those of ``cv2.imread`` either way.
     """
 
-    def __init__(self, folder: Path, fps: float | None = None) -> None:
-        folder = Path(folder)
-        self.name = folder.name
-        img_dir = next((folder / d for d in ("img", "img1") if (folder / d).is_dir()), None)
-        if img_dir is None:
-            raise DataError(f"{folder}: not a MOT folder (no img/ or img1/)")
-        gt = next((p for p in (folder / "gt.txt", folder / "gt" / "gt.txt") if p.is_file()), None)
-        if gt is None:
-            raise DataError(f"{folder}: not a MOT folder (no gt.txt or gt/gt.txt)")
-        self._images = list_images(img_dir)
-        self._targets = parse_mot_gt(gt, len(self._images))
+    def __init__(self, name: str, images: list[Path], targets: dict[int, list[Target]], fps: float) -> None:
+        self.name = name
+        self._images = images
+        self._targets = targets
         first = read_image(self._images[0])
         self._size = (int(first.shape[1]), int(first.shape[0]))
-        self._fps = fps or _read_seqinfo_fps(folder) or 7.0
+        self._fps = fps
         self._cache: OrderedDict[int, np.ndarray] = OrderedDict()
         self._pending: dict[int, Future[np.ndarray]] = {}
         self._pool: ThreadPoolExecutor | None = None
@@ -159,6 +155,22 @@ class MotScene(Scene):
     def targets(self, index: int) -> tuple[Target, ...]:
         self._check_index(index)
         return tuple(self._targets.get(index, ()))
+
+
+class MotScene(ImageSequenceScene):
+    """A MOTChallenge folder. Frame ``i`` is the ``i``-th image in sorted order (gt frame ``i + 1``)."""
+
+    def __init__(self, folder: Path, fps: float | None = None) -> None:
+        folder = Path(folder)
+        img_dir = next((folder / d for d in ("img", "img1") if (folder / d).is_dir()), None)
+        if img_dir is None:
+            raise DataError(f"{folder}: not a MOT folder (no img/ or img1/)")
+        gt = next((p for p in (folder / "gt.txt", folder / "gt" / "gt.txt") if p.is_file()), None)
+        if gt is None:
+            raise DataError(f"{folder}: not a MOT folder (no gt.txt or gt/gt.txt)")
+        images = list_images(img_dir)
+        targets = parse_mot_gt(gt, len(images))
+        super().__init__(folder.name, images, targets, fps or _read_seqinfo_fps(folder) or 7.0)
 
 
 def _read_seqinfo_fps(folder: Path) -> float | None:

@@ -7,14 +7,11 @@ frame ``n`` is the ``n+1``-th image in sorted order. Boxes are given by centre a
 from __future__ import annotations
 
 from collections import defaultdict
-from functools import lru_cache
 from pathlib import Path
 from xml.parsers import expat
 
-import numpy as np
-
-from sitl.scene import Box, Scene, Target
-from sitl.scenes.mot import list_images, read_image
+from sitl.scene import Box, Target
+from sitl.scenes.mot import ImageSequenceScene, list_images
 from uav_tracker.errors import DataError
 
 
@@ -71,41 +68,12 @@ def parse_cvml(path: Path, frame_count: int) -> dict[int, list[Target]]:
     return out
 
 
-class PetsXmlScene(Scene):
+class PetsXmlScene(ImageSequenceScene):
     """CVML XML annotations over a folder of images (sorted by name)."""
 
     def __init__(self, xml_path: Path, images_dir: Path, fps: float = 7.0) -> None:
         xml_path, images_dir = Path(xml_path), Path(images_dir)
-        self.name = xml_path.stem if xml_path.stem not in ("original", "gt") else xml_path.parent.name
-        self._images = list_images(images_dir)
-        self._targets = parse_cvml(xml_path, len(self._images))
-        first = read_image(self._images[0])
-        self._size = (int(first.shape[1]), int(first.shape[0]))
-        self._fps = fps
-        self._cached = lru_cache(maxsize=64)(self._load)
-
-    @property
-    def frame_count(self) -> int:
-        return len(self._images)
-
-    @property
-    def fps(self) -> float:
-        return self._fps
-
-    @property
-    def frame_size(self) -> tuple[int, int]:
-        return self._size
-
-    def _load(self, index: int) -> np.ndarray:
-        img = read_image(self._images[index])
-        if (img.shape[1], img.shape[0]) != self._size:
-            raise DataError(f"{self._images[index]}: size {img.shape[1]}x{img.shape[0]} differs from {self._size}")
-        return img
-
-    def frame(self, index: int) -> np.ndarray:
-        self._check_index(index)
-        return self._cached(index)
-
-    def targets(self, index: int) -> tuple[Target, ...]:
-        self._check_index(index)
-        return tuple(self._targets.get(index, ()))
+        name = xml_path.stem if xml_path.stem not in ("original", "gt") else xml_path.parent.name
+        images = list_images(images_dir)
+        targets = parse_cvml(xml_path, len(images))
+        super().__init__(name, images, targets, fps)

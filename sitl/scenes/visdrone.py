@@ -9,13 +9,10 @@ from __future__ import annotations
 
 import csv
 from collections import defaultdict
-from functools import lru_cache
 from pathlib import Path
 
-import numpy as np
-
-from sitl.scene import Box, Scene, Target
-from sitl.scenes.mot import list_images, read_image
+from sitl.scene import Box, Target
+from sitl.scenes.mot import ImageSequenceScene, list_images
 from uav_tracker.errors import DataError
 
 PERSON_CATEGORIES = (1, 2)
@@ -52,41 +49,12 @@ def parse_visdrone(path: Path, frame_count: int) -> dict[int, list[Target]]:
     return out
 
 
-class VisDroneScene(Scene):
+class VisDroneScene(ImageSequenceScene):
     """A VisDrone-MOT sequence: annotation txt + its image folder."""
 
     def __init__(self, annotation_txt: Path, images_dir: Path, fps: float = 25.0) -> None:
         annotation_txt, images_dir = Path(annotation_txt), Path(images_dir)
-        self.name = annotation_txt.stem
-        self._images = list_images(images_dir)
-        self._targets = parse_visdrone(annotation_txt, len(self._images))
-        first = read_image(self._images[0])
-        self._size = (int(first.shape[1]), int(first.shape[0]))
-        self._fps = fps
-        self._cached = lru_cache(maxsize=64)(self._load)
-
-    @property
-    def frame_count(self) -> int:
-        return len(self._images)
-
-    @property
-    def fps(self) -> float:
-        return self._fps
-
-    @property
-    def frame_size(self) -> tuple[int, int]:
-        return self._size
-
-    def _load(self, index: int) -> np.ndarray:
-        img = read_image(self._images[index])
-        if (img.shape[1], img.shape[0]) != self._size:
-            raise DataError(f"{self._images[index]}: size {img.shape[1]}x{img.shape[0]} differs from {self._size}")
-        return img
-
-    def frame(self, index: int) -> np.ndarray:
-        self._check_index(index)
-        return self._cached(index)
-
-    def targets(self, index: int) -> tuple[Target, ...]:
-        self._check_index(index)
-        return tuple(self._targets.get(index, ()))
+        name = annotation_txt.stem
+        images = list_images(images_dir)
+        targets = parse_visdrone(annotation_txt, len(images))
+        super().__init__(name, images, targets, fps)
