@@ -35,3 +35,22 @@ def add_scene_arguments(parser: argparse.ArgumentParser, *, positional: bool = T
 def scene_spec_from_args(args: argparse.Namespace) -> SceneSpec:
     """The :class:`SceneSpec` named by the arguments of :func:`add_scene_arguments`."""
     return SceneSpec(source=args.scene, gt=args.gt, images=args.images, seed=args.seed, frames=args.frames)
+
+
+def add_vehicle_arguments(p: argparse.ArgumentParser) -> None:
+    """The simulated vehicle: autopilot flavour, gimbal model, camera FoV and initial gimbal angles."""
+    p.add_argument(
+        "--flavour",
+        choices=("ardupilot", "px4"),
+        default="ardupilot",
+        help="autopilot whose gimbal semantics to simulate (default ardupilot)",
+    )
+    p.add_argument(
+        "--gimbal",
+        choices=("ideal", "realistic"),
+        default="ideal",
+        help="gimbal model: ideal (angle reached by the next frame) or realistic (latency, lag, slew limit)",
+    )
+    p.add_argument("--fov-h", type=float, default=60.0, help="virtual camera horizontal FoV [deg] (default 60)")
+    p.add_argument("--initial-pitch", type=float, default=0.0, help="initial gimbal pitch [deg] (default 0: centre)")
+    p.add_argument("--initial-yaw", type=float, default=0.0, help="initial gimbal yaw [deg] (default 0: centre)")

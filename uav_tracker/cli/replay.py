@@ -8,6 +8,7 @@ import sys
 from typing import Any
 
 from uav_tracker.cli._log_args import open_log
+from uav_tracker.cli._scene_args import add_scene_arguments, add_vehicle_arguments, scene_spec_from_args
 from uav_tracker.cli.run import add_controller_arguments, controller_config_from_args
 
 EPILOG = """examples:
@@ -19,32 +20,11 @@ EPILOG = """examples:
 
 
 def _add_scene_arguments(p: argparse.ArgumentParser) -> None:
-    try:
-        from uav_tracker.cli._scene_args import add_scene_arguments
-    except ModuleNotFoundError as e:
-        if e.name != "uav_tracker.cli._scene_args":
-            raise
-        p.add_argument("scene", metavar="SCENE", help="a MOT folder, or 'synthetic' for the procedural scene")
-        p.add_argument("--seed", type=int, default=0, help="synthetic scene seed (default 0)")
-        p.add_argument("--frames", type=int, default=None, help="replay at most this many frames (default: all)")
-        return
     add_scene_arguments(p)
     # the scene group's --frames is also the replay length (synthetic: the scene is that long)
     for action in p._actions:
         if "--frames" in action.option_strings:
             action.help = "replay at most N frames (default: the whole scene; synthetic: its length, 600)"
-
-
-def _scene_spec(args: argparse.Namespace) -> Any:
-    try:
-        from uav_tracker.cli._scene_args import scene_spec_from_args
-    except ModuleNotFoundError as e:
-        if e.name != "uav_tracker.cli._scene_args":
-            raise
-        from sitl.scenes import SceneSpec
-
-        return SceneSpec(source=args.scene, seed=args.seed, frames=args.frames)
-    return scene_spec_from_args(args)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -59,22 +39,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     _add_scene_arguments(p)
-    p.add_argument("--flavour", choices=("ardupilot", "px4"), default="ardupilot", help="autopilot (default ardupilot)")
-    p.add_argument(
-        "--gimbal",
-        choices=("ideal", "realistic"),
-        default="ideal",
-        help="gimbal model: ideal (reached by the next frame) or realistic (lag, slew, latency)",
-    )
+    add_vehicle_arguments(p)
     p.add_argument(
         "--method",
         choices=("c3net", "oracle", "static"),
         default="c3net",
         help="steering: c3net (default), oracle (true centroid) or static (camera never moves)",
     )
-    p.add_argument("--initial-pitch", type=float, default=0.0, help="initial gimbal pitch [deg] (default 0: centre)")
-    p.add_argument("--initial-yaw", type=float, default=0.0, help="initial gimbal yaw [deg] (default 0: centre)")
-    p.add_argument("--fov-h", type=float, default=60.0, help="virtual camera horizontal FoV [deg] (default 60)")
     add_controller_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
@@ -98,7 +69,7 @@ def main(args: argparse.Namespace) -> int:
         controller=_controller_config(args, camera),
     )
     factory = steering_factory(args.method, model=args.model, backend=args.backend, threads=args.threads)
-    scene = open_scene(_scene_spec(args))
+    scene = open_scene(scene_spec_from_args(args))
     recorder = open_log(args)
     total = scene.frame_count if args.frames is None else min(args.frames, scene.frame_count)
     bar = None

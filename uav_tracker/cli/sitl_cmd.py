@@ -9,6 +9,7 @@ import threading
 from typing import Any
 
 from uav_tracker.cli._log_args import add_log_arguments, open_log
+from uav_tracker.cli._scene_args import SCENE_HELP, add_scene_arguments, add_vehicle_arguments
 from uav_tracker.errors import ConfigError
 
 EPILOG = """examples:
@@ -23,8 +24,6 @@ rate times --speed and prints the monitoring metrics when the scene ends or on C
 
 
 def _scene_arguments(p: argparse.ArgumentParser) -> None:
-    from uav_tracker.cli._scene_args import SCENE_HELP, add_scene_arguments
-
     add_scene_arguments(p)
     p.epilog = (p.epilog or "") + "\n" + SCENE_HELP
 
@@ -48,18 +47,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="URL",
         help="MAVLink endpoint: udpout:HOST:PORT, udpin:HOST:PORT, tcp:HOST:PORT or tcpin:HOST:PORT",
     )
-    p.add_argument(
-        "--flavour",
-        choices=("ardupilot", "px4"),
-        default="ardupilot",
-        help="autopilot whose gimbal semantics to simulate (default ardupilot)",
-    )
-    p.add_argument(
-        "--gimbal",
-        choices=("ideal", "realistic"),
-        default="ideal",
-        help="gimbal model: ideal (angle reached by the next frame) or realistic (latency, lag, slew limit)",
-    )
+    add_vehicle_arguments(p)
     p.add_argument(
         "--video",
         metavar="URL",
@@ -68,9 +56,6 @@ def register(sub: argparse._SubParsersAction) -> None:
         "(announced in VIDEO_STREAM_INFORMATION); default: no stream",
     )
     p.add_argument("--speed", type=float, default=1.0, help="frame rate multiplier (default 1: the scene's rate)")
-    p.add_argument("--fov-h", type=float, default=60.0, help="virtual camera horizontal FoV [deg] (default 60)")
-    p.add_argument("--initial-pitch", type=float, default=0.0, help="initial gimbal pitch [deg] (default 0)")
-    p.add_argument("--initial-yaw", type=float, default=0.0, help="initial gimbal yaw [deg] (default 0)")
     p.add_argument("--sysid", type=int, default=1, help="MAVLink system id of the vehicle (default 1)")
     p.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
     add_log_arguments(p)
