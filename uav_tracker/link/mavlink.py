@@ -363,66 +363,38 @@ class MavlinkGimbalLink(GimbalLink):
                 float(mav.MAV_MOUNT_MODE_MAVLINK_TARGETING),
             )
             sent = MotionCommand(pitch_deg=pitch, yaw_deg=yaw, extra={"msg_id": 205.0})
-        elif proto == "v2-287":
-            if rates:
-                p_rate = math.radians(_finite_or(command.pitch_rate_deg_s, 0.0))
-                y_rate = math.radians(_finite_or(command.yaw_rate_deg_s, 0.0))
+        elif rates:  # v2 rate setpoint: angles NaN (ignored), both rates set
+            p_rate = math.radians(_finite_or(command.pitch_rate_deg_s, 0.0))
+            y_rate = math.radians(_finite_or(command.yaw_rate_deg_s, 0.0))
+            if proto == "v2-287":
                 msg = self._mav.gimbal_manager_set_pitchyaw_encode(
-                    target_sys,
-                    self._manager_compid,
-                    _SETPOINT_FLAGS,
-                    self._gimbal_device_id,
-                    _NAN,
-                    _NAN,
-                    p_rate,
-                    y_rate,
+                    target_sys, self._manager_compid, _SETPOINT_FLAGS, self._gimbal_device_id,
+                    _NAN, _NAN, p_rate, y_rate,
                 )
-                sent = MotionCommand(
-                    pitch_deg=_NAN,
-                    yaw_deg=_NAN,
-                    pitch_rate_deg_s=math.degrees(p_rate),
-                    yaw_rate_deg_s=math.degrees(y_rate),
-                    extra={"msg_id": 287.0},
-                )
-            else:
-                msg = self._mav.gimbal_manager_set_pitchyaw_encode(
-                    target_sys,
-                    self._manager_compid,
-                    _SETPOINT_FLAGS,
-                    self._gimbal_device_id,
-                    math.radians(pitch),
-                    math.radians(yaw),
-                    _NAN,
-                    _NAN,
-                )
-                sent = MotionCommand(pitch_deg=pitch, yaw_deg=yaw, extra={"msg_id": 287.0})
-        else:  # v2-282
-            if rates:
-                p_rate = math.radians(_finite_or(command.pitch_rate_deg_s, 0.0))
-                y_rate = math.radians(_finite_or(command.yaw_rate_deg_s, 0.0))
+            else:  # v2-282
                 msg = self._mav.gimbal_manager_set_attitude_encode(
-                    target_sys,
-                    self._manager_compid,
-                    _SETPOINT_FLAGS,
-                    self._gimbal_device_id,
-                    [_NAN, _NAN, _NAN, _NAN],
-                    0.0,
-                    p_rate,
-                    y_rate,
+                    target_sys, self._manager_compid, _SETPOINT_FLAGS, self._gimbal_device_id,
+                    [_NAN, _NAN, _NAN, _NAN], 0.0, p_rate, y_rate,
                 )
-                sent = MotionCommand(
-                    pitch_deg=_NAN,
-                    yaw_deg=_NAN,
-                    pitch_rate_deg_s=math.degrees(p_rate),
-                    yaw_rate_deg_s=math.degrees(y_rate),
-                    extra={"msg_id": 282.0},
-                )
-            else:
-                q = euler_to_quaternion(0.0, math.radians(pitch), math.radians(yaw))
-                msg = self._mav.gimbal_manager_set_attitude_encode(
-                    target_sys, self._manager_compid, _SETPOINT_FLAGS, self._gimbal_device_id, list(q), _NAN, _NAN, _NAN
-                )
-                sent = MotionCommand(pitch_deg=pitch, yaw_deg=yaw, extra={"msg_id": 282.0})
+            sent = MotionCommand(
+                pitch_deg=_NAN,
+                yaw_deg=_NAN,
+                pitch_rate_deg_s=math.degrees(p_rate),
+                yaw_rate_deg_s=math.degrees(y_rate),
+                extra={"msg_id": 287.0 if proto == "v2-287" else 282.0},
+            )
+        elif proto == "v2-287":  # angle setpoint, rates NaN
+            msg = self._mav.gimbal_manager_set_pitchyaw_encode(
+                target_sys, self._manager_compid, _SETPOINT_FLAGS, self._gimbal_device_id,
+                math.radians(pitch), math.radians(yaw), _NAN, _NAN,
+            )
+            sent = MotionCommand(pitch_deg=pitch, yaw_deg=yaw, extra={"msg_id": 287.0})
+        else:  # v2-282 angle setpoint: quaternion, rates NaN
+            q = euler_to_quaternion(0.0, math.radians(pitch), math.radians(yaw))
+            msg = self._mav.gimbal_manager_set_attitude_encode(
+                target_sys, self._manager_compid, _SETPOINT_FLAGS, self._gimbal_device_id, list(q), _NAN, _NAN, _NAN
+            )
+            sent = MotionCommand(pitch_deg=pitch, yaw_deg=yaw, extra={"msg_id": 282.0})
         self._send_msg(msg)
         self.stats.setpoints_sent += 1
         return sent
