@@ -143,6 +143,25 @@ def test_train_cli_writes_checkpoints_history_and_curves_then_resumes(tmp_path: 
 
 
 @pytest.mark.slow
+def test_init_starts_from_the_given_weights(tmp_path: Path):
+    """--init fine-tunes: a short run from A's weights ends near A, a fresh run with the same seed does not."""
+    from uav_tracker.model.checkpoint import load_checkpoint
+
+    r = _run_cli(["train", *TINY_RUN, "--out", str(tmp_path / "a"), "--seed", "1"])
+    assert r.returncode == 0, r.stderr[-2000:]
+    init = tmp_path / "a" / "last.pt"
+    for name, extra in (("b", ["--init", str(init)]), ("c", [])):
+        r = _run_cli(["train", *TINY_RUN, "--out", str(tmp_path / name), "--seed", "2", "--lr", "1e-5", *extra])
+        assert r.returncode == 0, r.stderr[-2000:]
+    params = {n: dict(load_checkpoint(tmp_path / n / "last.pt").model.named_parameters()) for n in "abc"}
+
+    def distance(x: str, y: str) -> float:
+        return float(sum((params[x][k] - params[y][k]).detach().pow(2).sum() for k in params[x]))
+
+    assert distance("b", "a") < 0.01 * distance("c", "a")
+
+
+@pytest.mark.slow
 def test_same_seed_gives_the_same_weights(tmp_path: Path):
     from uav_tracker.model.checkpoint import load_checkpoint
 

@@ -44,6 +44,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "(emulated bf16 is ~10x slower)")
     p.add_argument("--workers", type=int, default=1, help="data loader processes (default 1)")
     p.add_argument("--resume", action="store_true", help="continue from OUT/last.pt")
+    p.add_argument("--init", type=Path, default=None, metavar="CHECKPOINT",
+                   help="start from these .pt weights (weights only; ignored when --resume finds OUT/last.pt)")
     p.add_argument("--max-steps", type=int, default=None, help="stop each epoch after N steps (smoke tests)")
     p.add_argument("--empty-fraction", type=float, default=0.3, help="share of empty windows (default 0.3)")
     p.add_argument("--paste-fraction", type=float, default=0.3,
@@ -79,7 +81,7 @@ def _train(args: argparse.Namespace) -> int:
         out=args.out, epochs=args.epochs, batch=args.batch, lr=args.lr, seed=args.seed,
         samples_per_epoch=args.samples_per_epoch, val_samples=args.val_samples, device=args.device,
         bf16=None if args.precision == "auto" else args.precision == "bf16",
-        workers=args.workers, resume=args.resume, max_steps=args.max_steps,
+        workers=args.workers, resume=args.resume, init=args.init, max_steps=args.max_steps,
         copy_paste=not args.no_copy_paste, progress=not args.no_progress,
         sampler=SamplerConfig(
             category_weights=(empty, rest * 3 / 7, rest * 4 / 7), paste_fraction=args.paste_fraction

@@ -61,6 +61,8 @@ class TrainConfig:
     """bf16 autocast for the CPU training step; None = only where the CPU has native bf16 (AVX512-BF16/AMX)."""
     workers: int = 1
     resume: bool = False
+    init: Path | None = None
+    """Start from these weights (a ``.pt`` checkpoint; weights only: fresh optimizer, scheduler and history)."""
     plateau_patience: int = 2
     max_steps: int | None = None
     """Stop each epoch after this many steps (tests, smoke runs)."""
@@ -89,6 +91,7 @@ class TrainConfig:
         d["val"] = [s.name for s in self.val]
         d["plates"] = [s.name for s in self.plates]
         d["out"] = str(self.out)
+        d["init"] = None if self.init is None else str(self.init)
         d["model"] = self.model.to_dict()
         return d
 
@@ -239,6 +242,12 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         log.info("resumed from %s at epoch %d", last_path, start_epoch + 1)
     elif cfg.resume:
         log.warning("--resume: %s not found, starting fresh", last_path)
+    if cfg.init is not None and start_epoch == 0:
+        try:
+            model.load_state_dict(load_checkpoint(cfg.init).model.state_dict())
+        except RuntimeError as e:  # another architecture: shapes or keys differ
+            raise ConfigError(f"--init {cfg.init}: its network does not match the configured one ({e})") from e
+        log.info("initialised weights from %s", cfg.init)
 
     net: torch.nn.Module = model
     if distributed:
