@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import threading
 from collections import OrderedDict, defaultdict
+from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
 from pathlib import Path
 
@@ -39,6 +40,49 @@ def read_image(path: Path) -> np.ndarray:
     return img
 
 
+def parse_box_csv(
+    path: Path,
+    frame_count: int,
+    *,
+    min_columns: int,
+    columns_error: str,
+    keep: Callable[[list[str]], bool],
+    shown_columns: int,
+) -> dict[int, list[Target]]:
+    """Parse a MOT-style CSV (``frame,id,left,top,w,h,...``; 1-based frames) into 0-based frame -> targets.
+
+    The MOT and VisDrone formats differ only in their extra columns: ``keep(row)`` decides from
+    them whether a row is a target (it may raise ValueError for a non-number). Every error names
+    the file and the line.
+    """
+    out: dict[int, list[Target]] = defaultdict(list)
+    with path.open(newline="") as f:
+        for lineno, row in enumerate(csv.reader(f), start=1):
+            if not row or not "".join(row).strip():
+                continue
+            if len(row) < min_columns:
+                raise DataError(f"{path}:{lineno}: {columns_error}; got {len(row)}")
+            try:
+                frame = int(float(row[0]))
+                tid = int(float(row[1]))
+                left, top, w, h = (float(v) for v in row[2:6])
+                kept = keep(row)
+            except ValueError as e:
+                raise DataError(f"{path}:{lineno}: not a number in {row[:shown_columns]}") from e
+            if w <= 0 or h <= 0:
+                raise DataError(f"{path}:{lineno}: box with non-positive size {w}x{h}")
+            if not 1 <= frame <= frame_count:
+                raise DataError(f"{path}:{lineno}: frame {frame} outside the {frame_count} images (1-based)")
+            if kept:
+                out[frame - 1].append(Target(tid, Box(left, top, w, h)))
+    return out
+
+
+def _mot_row_kept(row: list[str]) -> bool:
+    """MOT's ``conf`` column: 0 means "ignore"; missing or empty means 1."""
+    return (float(row[6]) if len(row) > 6 and row[6].strip() else 1.0) != 0
+
+
 def parse_mot_gt(path: Path, frame_count: int) -> dict[int, list[Target]]:
     """Parse a MOT gt.txt (``frame,id,left,top,w,h,conf,...``; 1-based frames) into 0-based frames.
 
@@ -46,28 +90,14 @@ def parse_mot_gt(path: Path, frame_count: int) -> dict[int, list[Target]]:
     """
     if not path.is_file():
         raise DataError(f"{path}: ground-truth file not found")
-    out: dict[int, list[Target]] = defaultdict(list)
-    with path.open(newline="") as f:
-        for lineno, row in enumerate(csv.reader(f), start=1):
-            if not row or not "".join(row).strip():
-                continue
-            if len(row) < 6:
-                raise DataError(f"{path}:{lineno}: expected at least 6 columns frame,id,left,top,w,h; got {len(row)}")
-            try:
-                frame = int(float(row[0]))
-                tid = int(float(row[1]))
-                left, top, w, h = (float(v) for v in row[2:6])
-                conf = float(row[6]) if len(row) > 6 and row[6].strip() else 1.0
-            except ValueError as e:
-                raise DataError(f"{path}:{lineno}: not a number in {row[:7]}") from e
-            if w <= 0 or h <= 0:
-                raise DataError(f"{path}:{lineno}: box with non-positive size {w}x{h}")
-            if not 1 <= frame <= frame_count:
-                raise DataError(f"{path}:{lineno}: frame {frame} outside the {frame_count} images (1-based)")
-            if conf == 0:
-                continue
-            out[frame - 1].append(Target(tid, Box(left, top, w, h)))
-    return out
+    return parse_box_csv(
+        path,
+        frame_count,
+        min_columns=6,
+        columns_error="expected at least 6 columns frame,id,left,top,w,h",
+        keep=_mot_row_kept,
+        shown_columns=7,
+    )
 
 
 class ImageSequenceScene(Scene):
