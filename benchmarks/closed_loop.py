@@ -23,8 +23,8 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
 from sitl.scenes import SceneSpec, open_scene  # noqa: E402
-from uav_tracker.bench.controller import PreloadedScene  # noqa: E402
-from uav_tracker.replay import ReplayConfig, run_replay, steering_factory  # noqa: E402
+from uav_lab.bench.controller import PreloadedScene  # noqa: E402
+from uav_lab.replay import ReplayConfig, run_replay, steering_factory  # noqa: E402
 
 DATA = Path(os.environ.get("UAV_TRACKER_DATA", REPO.parent / "shared" / "data"))
 SCENES = {

@@ -29,11 +29,11 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from sitl.camera import CameraConfig, VirtualCamera
-from sitl.groundtruth import view_truth
 from sitl.scene import Scene
 from uav_tracker import __version__
 from uav_tracker.errors import ConfigError, DataError
+from uav_tracker.geometry.camera import CameraConfig, VirtualCamera
+from uav_tracker.geometry.truth import view_truth
 
 logger = logging.getLogger(__name__)
 

@@ -7,9 +7,9 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from sitl.camera import CameraConfig, VirtualCamera
-from sitl.groundtruth import ViewTruth, view_truth
 from sitl.scene import Box, Scene
+from uav_tracker.geometry.camera import CameraConfig, VirtualCamera
+from uav_tracker.geometry.truth import ViewTruth, view_truth
 
 
 def scene_info(scene: Scene) -> dict[str, object]:

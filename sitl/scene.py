@@ -1,58 +1,17 @@
 """The scene contract: an annotated image sequence seen by a fixed camera.
 
 Frames are **BGR** uint8 ``HxWx3`` arrays (OpenCV order). Frame indices are 0-based here;
-loaders translate from their file format's numbering.
+loaders translate from their file format's numbering. :class:`Box` and :class:`Target` live in
+:mod:`uav_tracker.geometry.boxes` (the onboard package shares them) and are re-exported here.
 """
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from dataclasses import dataclass
 
 import numpy as np
 
-
-@dataclass(frozen=True, slots=True)
-class Box:
-    """Axis-aligned box in pixels: left, top, width, height."""
-
-    left: float
-    top: float
-    width: float
-    height: float
-
-    @property
-    def right(self) -> float:
-        return self.left + self.width
-
-    @property
-    def bottom(self) -> float:
-        return self.top + self.height
-
-    @property
-    def centre(self) -> tuple[float, float]:
-        return (self.left + self.width / 2.0, self.top + self.height / 2.0)
-
-    @property
-    def area(self) -> float:
-        return max(self.width, 0.0) * max(self.height, 0.0)
-
-    def intersection_area(self, other: Box) -> float:
-        """Area of the overlap of two boxes (0 when they do not overlap)."""
-        w = min(self.right, other.right) - max(self.left, other.left)
-        h = min(self.bottom, other.bottom) - max(self.top, other.top)
-        return max(w, 0.0) * max(h, 0.0)
-
-    def shifted(self, dx: float, dy: float) -> Box:
-        return Box(self.left + dx, self.top + dy, self.width, self.height)
-
-
-@dataclass(frozen=True, slots=True)
-class Target:
-    """One annotated person in one frame."""
-
-    id: int
-    box: Box
+from uav_tracker.geometry.boxes import Box, Target
 
 
 class Scene(ABC):
@@ -111,3 +70,6 @@ class Scene(ABC):
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+__all__ = ["Box", "Scene", "Target"]

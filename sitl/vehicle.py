@@ -30,9 +30,7 @@ import time
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
-from sitl.camera import CameraConfig, VirtualCamera
 from sitl.gimbal import GimbalMode, GimbalModel, GimbalParams
-from sitl.groundtruth import ViewTruth, view_truth
 from sitl.lockstep import LockstepFeed
 from sitl.manager import (
     DEVICE_COMPID,
@@ -50,10 +48,12 @@ from sitl.manager import (
     intersect_limits,
 )
 from sitl.mav import LinkStats, MavEndpoint, check_url
-from sitl.metrics import MonitoringMetrics, MonitoringResult
 from sitl.scene import Scene
 from sitl.video import MjpegStreamer, parse_video_url
 from uav_tracker.errors import ConfigError, LinkError
+from uav_tracker.geometry.camera import CameraConfig, VirtualCamera
+from uav_tracker.geometry.truth import ViewTruth, view_truth
+from uav_tracker.metrics import MonitoringMetrics, MonitoringResult
 from uav_tracker.recording import NullRecorder, Recorder, TruthRecord
 from uav_tracker.types import AngleLimits, Frame, GimbalAttitude
 

@@ -10,14 +10,34 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import Any, Literal, Protocol
 
 import numpy as np
 
 
+class StepOutcome(StrEnum):
+    """What one controller step did with its frame."""
+
+    STEERED = "steered"
+    """The steering output went through the control law and a setpoint was sent."""
+    HELD = "held"
+    """The model gave no usable output (NaN, ModelError): the last setpoint was sent again."""
+    SKIPPED = "skipped"
+    """The frame was unusable (FrameError): counted, the last setpoint was sent again."""
+    NOT_SENT = "not-sent"
+    """The link refused (lost, no control) or nothing was known to send."""
+
+
 @dataclass(frozen=True, slots=True)
 class StepRecord:
-    """One pass of the control loop, for the numeric channels and the overlays."""
+    """One pass of the control loop, for the numeric channels and the overlays.
+
+    Raw and smoothed outputs are NaN when the step had none (held or skipped). Exactly one of the
+    commanded angle pair and the commanded rate pair is set when a setpoint was sent (what the link
+    returned in :class:`uav_tracker.types.Sent`), neither when none was; ``command_msg_id`` is the
+    MAVLink id that carried it.
+    """
 
     frame_index: int
     raw_x: float
@@ -30,6 +50,10 @@ class StepRecord:
     reported_yaw_deg: float | None
     latency_ms: Mapping[str, float] = field(default_factory=dict)
     """Per-stage latency, e.g. ``{"resize": .., "infer": .., "wma": .., "send": .., "total": ..}``."""
+    commanded_pitch_rate_deg_s: float | None = None
+    commanded_yaw_rate_deg_s: float | None = None
+    command_msg_id: int | None = None
+    outcome: StepOutcome = StepOutcome.STEERED
 
 
 @dataclass(frozen=True, slots=True)

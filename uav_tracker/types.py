@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -67,11 +67,57 @@ class Displacement:
 
 
 @dataclass(frozen=True, slots=True)
-class MotionCommand:
-    """A gimbal setpoint. ``pitch_deg``/``yaw_deg`` are absolute angles; rates are optional."""
+class AngleCommand:
+    """Point the gimbal at absolute angles (degrees; pitch up +, yaw right +, vehicle frame)."""
 
     pitch_deg: float
     yaw_deg: float
-    pitch_rate_deg_s: float | None = None
-    yaw_rate_deg_s: float | None = None
-    extra: dict[str, float] = field(default_factory=dict)
+
+    def is_finite(self) -> bool:
+        """True when both angles are finite numbers."""
+        return bool(np.isfinite(self.pitch_deg) and np.isfinite(self.yaw_deg))
+
+
+@dataclass(frozen=True, slots=True)
+class RateCommand:
+    """Turn the gimbal at these rates (deg/s).
+
+    ``target`` is the angle setpoint the rates lead to this frame, when known: a protocol that
+    cannot carry rates (legacy DO_MOUNT_CONTROL) sends it instead, and the log shows it.
+    """
+
+    pitch_rate_deg_s: float
+    yaw_rate_deg_s: float
+    target: AngleCommand | None = None
+
+    def is_finite(self) -> bool:
+        """True when both rates are finite numbers."""
+        return bool(np.isfinite(self.pitch_rate_deg_s) and np.isfinite(self.yaw_rate_deg_s))
+
+
+Command = AngleCommand | RateCommand
+"""What the control law asks the gimbal link to send."""
+
+
+@dataclass(frozen=True, slots=True)
+class Sent:
+    """What a gimbal link actually put on the wire for one command (after clamping and encoding).
+
+    ``command`` may differ from the request: angles clamped to the limits, or a rate request sent
+    as its angle target by a protocol without rates. ``msg_id`` is the MAVLink message or command id
+    that carried it (205 DO_MOUNT_CONTROL, 282 GIMBAL_MANAGER_SET_ATTITUDE, 287
+    GIMBAL_MANAGER_SET_PITCHYAW); 0 for links that are not MAVLink.
+    """
+
+    command: Command
+    msg_id: int = 0
+
+    @property
+    def angles(self) -> AngleCommand | None:
+        """The angle setpoint sent, None when a rate was sent."""
+        return self.command if isinstance(self.command, AngleCommand) else None
+
+    @property
+    def rates(self) -> RateCommand | None:
+        """The rate setpoint sent, None when an angle was sent."""
+        return self.command if isinstance(self.command, RateCommand) else None

@@ -8,10 +8,10 @@ import pytest
 from ctl_sitl import EventRecorder, WalkerScene, free_port
 
 from sitl.vehicle import SitlConfig, SitlVehicle
+from uav_lab.replay import ReplayConfig, run_replay, steering_factory
 from uav_tracker.cli import main as cli_main
 from uav_tracker.controller import Controller, ControllerConfig
 from uav_tracker.link.mavlink import MavlinkGimbalLink, MavlinkLinkConfig
-from uav_tracker.replay import ReplayConfig, run_replay, steering_factory
 from uav_tracker.steering import ConstantSteering, SteeringMethod
 from uav_tracker.types import Displacement
 
@@ -160,7 +160,7 @@ def test_readme_main_job_prints_the_metrics(capsys):
 
 @pytest.mark.parametrize("flavour", ["ardupilot", "px4"])
 def test_rate_mode_tracks_the_walker(flavour):
-    from sitl.camera import CameraConfig
+    from uav_tracker.geometry.camera import CameraConfig
 
     cfg = ReplayConfig(
         flavour=flavour, controller=ControllerConfig(fov=CameraConfig().fov, mode="rate", record_frames=False)

@@ -91,7 +91,7 @@ def scripted_flight(
     next_hb = 0.0
     hist: list[tuple[float, float]] = []
     pitch = yaw = 0.0
-    from sitl.metrics import MonitoringMetrics
+    from uav_tracker.metrics import MonitoringMetrics
 
     monitoring = MonitoringMetrics()
 

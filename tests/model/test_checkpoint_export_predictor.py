@@ -20,7 +20,7 @@ def test_checkpoint_rebuilds_network_without_training_code(tiny_checkpoint: Path
         "y = ck.model(torch.zeros(1, 3, 240, 320))\n"
         "assert y.shape == (1, 2), y.shape\n"
         "assert ck.metadata['note'] == 'random'\n"
-        "assert not [m for m in sys.modules if m.startswith('uav_tracker.training')]\n"
+        "assert not [m for m in sys.modules if m.startswith('uav_lab.training')]\n"
         "print('ok')\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)

@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sitl.camera import VirtualCamera
-from sitl.groundtruth import view_truth
+from uav_tracker.geometry.camera import VirtualCamera
+from uav_tracker.geometry.truth import view_truth
 from uav_tracker.model.predictor import DEFAULT_MODEL_PATH, DEFAULT_TORCH_MODEL_PATH, load_predictor
 
 pytestmark = pytest.mark.skipif(not DEFAULT_MODEL_PATH.is_file(), reason="no shipped model in models/")
@@ -145,8 +145,8 @@ def test_empty_synthetic_plaza_gives_near_zero_motion(predictor):
 
 @pytest.mark.data
 def test_pets_clean_plate_gives_near_zero_motion(predictor, pets_s2l2_dir: Path):
-    from uav_tracker.training.data import parse_data_spec
-    from uav_tracker.training.evaluate import EvalConfig, evaluate
+    from uav_lab.training.data import parse_data_spec
+    from uav_lab.training.evaluate import EvalConfig, evaluate
 
     r = evaluate(predictor, parse_data_spec(f"{pets_s2l2_dir}@370:436"),
                  EvalConfig(windows_per_frame=1, stride=30, plate_windows=60))

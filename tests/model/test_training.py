@@ -12,10 +12,10 @@ import pytest
 import torch
 
 from sitl.scene import Box, Target
+from uav_lab.training.augment import PhotometricConfig
+from uav_lab.training.data import Cutout, SamplerConfig, SceneFrames, WindowSampler, parse_data_spec, paste_people
+from uav_lab.training.train import euclidean_loss
 from uav_tracker.errors import ConfigError, DataError
-from uav_tracker.training.augment import PhotometricConfig
-from uav_tracker.training.data import Cutout, SamplerConfig, SceneFrames, WindowSampler, parse_data_spec, paste_people
-from uav_tracker.training.train import euclidean_loss
 
 REPO = Path(__file__).resolve().parents[2]
 NO_PHOTO = PhotometricConfig(blur_p=0, sharpen_p=0, colour_p=0, illumination_p=0, noise_p=0, jpeg_p=0)
@@ -96,7 +96,7 @@ def test_data_specs_parse_and_fail_clearly(tmp_path: Path):
 
 
 def test_dataset_folder_spec_is_read(tmp_path: Path):
-    from uav_tracker.training.data import load_dataset_dir
+    from uav_lab.training.data import load_dataset_dir
 
     (tmp_path / "images").mkdir()
     rows = ["file,split,scene,frame,pitch_deg,yaw_deg,label_x,label_y,visible"]

@@ -10,7 +10,6 @@ import cv2
 import numpy as np
 import pytest
 
-from sitl.camera import VirtualCamera
 from sitl.dataset import (
     BalancedSampler,
     DatasetConfig,
@@ -20,9 +19,10 @@ from sitl.dataset import (
     magnitude_bins,
     time_split,
 )
-from sitl.groundtruth import view_truth
 from sitl.scenes.synthetic import SyntheticConfig, SyntheticScene
 from uav_tracker.errors import ConfigError, DataError
+from uav_tracker.geometry.camera import VirtualCamera
+from uav_tracker.geometry.truth import view_truth
 
 
 @pytest.fixture(scope="module")

@@ -6,12 +6,12 @@ import math
 
 import pytest
 
-from sitl.camera import CameraConfig, VirtualCamera
-from sitl.groundtruth import is_visible, view_truth
-from sitl.metrics import MonitoringMetrics, StillImageError
 from sitl.scene import Box, Target
 from uav_tracker.errors import ConfigError
 from uav_tracker.geometry import FieldOfView, displacement_to_angles_deg, normalised_displacement, vertical_fov_deg
+from uav_tracker.geometry.camera import CameraConfig, VirtualCamera
+from uav_tracker.geometry.truth import is_visible, view_truth
+from uav_tracker.metrics import MonitoringMetrics, StillImageError
 from uav_tracker.types import Displacement
 
 SCENE = (768, 576)

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sitl.camera import VirtualCamera
-from sitl.groundtruth import view_truth
 from sitl.scenes import SceneSpec, open_scene
 from sitl.scenes.synthetic import SyntheticConfig, SyntheticScene
 from uav_tracker.errors import ConfigError
+from uav_tracker.geometry.camera import VirtualCamera
+from uav_tracker.geometry.truth import view_truth
 
 
 @pytest.fixture(scope="module")

@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 from sitl_testkit import free_udp_port
 
-from sitl.camera import CameraConfig, VirtualCamera
-from sitl.groundtruth import view_truth
 from sitl.scene import Box
 from sitl.scenes.export import write_mot
 from sitl.scenes.mot import MotScene, read_image
 from sitl.scenes.synthetic import SyntheticConfig, SyntheticScene
 from sitl.vehicle import SitlConfig, SitlVehicle
 from uav_tracker.errors import SourceError
+from uav_tracker.geometry.camera import CameraConfig, VirtualCamera
+from uav_tracker.geometry.truth import view_truth
 
 FRAMES = 12
 # centre, off-centre, and angles past the limits (the window is clamped against the borders)

@@ -1,4 +1,11 @@
-"""The ``uav-tracker`` command line. Each subcommand lives in its own module with a ``register``."""
+"""The ``uav-tracker`` command line. Each subcommand lives in its own module with a ``register``.
+
+The onboard commands (``run``, ``log``, ``replay-log``, ``bench``) live here. Packages that build on
+this one add theirs through the ``uav_tracker.commands`` entry point group (a callable taking the
+subparsers): the lab (:mod:`uav_lab.cli`: ``sitl``, ``replay``, ``scene``, ``dataset``, ``train``,
+``export``, ``explain``). An install without them, or with the simulator missing, lacks those
+commands and nothing else.
+"""
 
 from __future__ import annotations
 
@@ -9,24 +16,16 @@ import signal
 import sys
 import threading
 from collections.abc import Sequence
+from importlib.metadata import entry_points
+from typing import Any
 
 from uav_tracker import __version__
 from uav_tracker.errors import UavTrackerError
 
 # Module name under uav_tracker.cli -> registers one top-level subcommand.
-COMMAND_MODULES = (
-    "scene",
-    "dataset",
-    "train",
-    "export",
-    "explain",
-    "bench",
-    "sitl_cmd",
-    "run",
-    "replay",
-    "log",
-    "replay_log",
-)
+COMMAND_MODULES = ("run", "log", "replay_log", "bench")
+COMMAND_ENTRY_POINTS = "uav_tracker.commands"
+_logger = logging.getLogger(__name__)
 
 EPILOG = """examples:
   uav-tracker replay synthetic --frames 300            # closed loop against the SITL
@@ -47,14 +46,25 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
     for name in COMMAND_MODULES:
-        try:
-            module = importlib.import_module(f"uav_tracker.cli.{name}")
-        except ModuleNotFoundError as e:
-            if e.name == f"uav_tracker.cli.{name}":
-                continue  # subcommand not built yet
-            raise
-        module.register(sub)
+        importlib.import_module(f"uav_tracker.cli.{name}").register(sub)
+    for _name, register in load_plugins(COMMAND_ENTRY_POINTS):
+        register(sub)
     return parser
+
+
+def load_plugins(group: str) -> list[tuple[str, Any]]:
+    """``(name, object)`` of every entry point in a group, sorted by name; failed imports are skipped.
+
+    A plug-in that needs a package this install lacks (the simulator, on a vehicle) is left out
+    rather than breaking the onboard commands.
+    """
+    loaded = []
+    for ep in sorted(entry_points(group=group), key=lambda e: e.name):
+        try:
+            loaded.append((ep.name, ep.load()))
+        except ImportError as e:
+            _logger.debug("entry point %s = %s left out: %s", ep.name, ep.value, e)
+    return loaded
 
 
 def _sigterm_as_interrupt(signum: int, frame: object) -> None:

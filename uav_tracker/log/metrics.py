@@ -1,6 +1,6 @@
 """``log metrics``: recompute the paper's monitoring metrics from a SITL log's ground truth.
 
-Replays ``/sitl/truth`` through :class:`sitl.metrics.MonitoringMetrics` and compares the result
+Replays ``/sitl/truth`` through :class:`uav_tracker.metrics.MonitoringMetrics` and compares the result
 with the last ``/sitl/metrics`` message the SITL itself recorded.
 """
 
@@ -11,10 +11,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from sitl.metrics import MonitoringMetrics
 from uav_tracker.errors import LogError
 from uav_tracker.log import topics
 from uav_tracker.log.reader import LogReader
+from uav_tracker.metrics import MonitoringMetrics
 
 
 @dataclass(frozen=True, slots=True)

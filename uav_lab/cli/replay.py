@@ -7,8 +7,8 @@ import json
 import sys
 from typing import Any
 
+from uav_lab.cli._scene_args import add_scene_arguments, add_vehicle_arguments, scene_spec_from_args
 from uav_tracker.cli._log_args import open_log
-from uav_tracker.cli._scene_args import add_scene_arguments, add_vehicle_arguments, scene_spec_from_args
 from uav_tracker.cli.run import add_controller_arguments, controller_config_from_args
 
 EPILOG = """examples:
@@ -53,9 +53,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from sitl.camera import CameraConfig
     from sitl.scenes import open_scene
-    from uav_tracker.replay import JSON_KEYS, ReplayConfig, run_replay, steering_factory
+    from uav_lab.replay import JSON_KEYS, ReplayConfig, run_replay, steering_factory
+    from uav_tracker.geometry.camera import CameraConfig
 
     camera = CameraConfig(fov_h_deg=args.fov_h)
     config = ReplayConfig(

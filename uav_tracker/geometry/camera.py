@@ -14,14 +14,30 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Protocol
 
 import cv2
 import numpy as np
 
-from sitl.scene import Box, Scene
 from uav_tracker.errors import ConfigError
-from uav_tracker.geometry import FieldOfView, vertical_fov_deg
+from uav_tracker.geometry.boxes import Box
+from uav_tracker.geometry.image import FieldOfView, vertical_fov_deg
 from uav_tracker.types import AngleLimits
+
+
+class RegionSource(Protocol):
+    """What :meth:`VirtualCamera.render_scene` needs of a scene (``sitl.scene.Scene`` is one)."""
+
+    name: str
+
+    @property
+    def frame_size(self) -> tuple[int, int]:
+        """``(width, height)`` of the full frame in pixels."""
+        ...
+
+    def frame_region(self, index: int, window: Box) -> np.ndarray:
+        """BGR pixels of frame ``index`` inside ``window``."""
+        ...
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -121,7 +137,7 @@ class VirtualCamera:
             crop = cv2.resize(crop, self.config.output_size, interpolation=cv2.INTER_AREA)
         return np.ascontiguousarray(crop)
 
-    def render_scene(self, scene: Scene, index: int, pitch_deg: float, yaw_deg: float) -> np.ndarray:
+    def render_scene(self, scene: RegionSource, index: int, pitch_deg: float, yaw_deg: float) -> np.ndarray:
         """Same image as ``render(scene.frame(index), pitch_deg, yaw_deg)``, from ``scene.frame_region``.
 
         Only the window is asked of the scene, which lets a procedural scene draw just that part.

@@ -133,10 +133,10 @@ def latency_bench(scene: Scene, *, frames: int, steering: SteeringMethod, flavou
     """Per-stage latency of the onboard loop against a SITL in a separate process."""
     import multiprocessing
 
-    from sitl.camera import VirtualCamera
+    from uav_lab.replay import free_udp_port
     from uav_tracker.controller import Controller, ControllerConfig
+    from uav_tracker.geometry.camera import VirtualCamera
     from uav_tracker.link.mavlink import MavlinkGimbalLink, MavlinkLinkConfig
-    from uav_tracker.replay import free_udp_port
 
     camera = VirtualCamera(scene.frame_size)
     images = [camera.render(scene.frame(i), 0.0, 0.0) for i in range(min(frames, scene.frame_count))]
@@ -214,7 +214,7 @@ def run_bench(
     scene: Scene, *, frames: int, method: str, model: str | None, backend: str, threads: int, flavour: str, live: bool
 ) -> dict[str, Any]:
     """Run the closed loop and return the latency percentiles per stage and the frames/s."""
-    from uav_tracker.replay import ReplayConfig, run_replay, steering_factory
+    from uav_lab.replay import ReplayConfig, run_replay, steering_factory
 
     factory = steering_factory(method, model=model, backend=backend, threads=threads)
     preloaded = PreloadedScene(scene, frames)

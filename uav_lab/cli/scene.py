@@ -7,10 +7,10 @@ import json
 import sys
 from pathlib import Path
 
-from sitl.camera import CameraConfig
 from sitl.scenes import open_scene
-from uav_tracker.cli._scene_args import SCENE_HELP, add_scene_arguments, scene_spec_from_args
+from uav_lab.cli._scene_args import SCENE_HELP, add_scene_arguments, scene_spec_from_args
 from uav_tracker.errors import ConfigError, DataError
+from uav_tracker.geometry.camera import CameraConfig
 
 INFO_EPILOG = (
     SCENE_HELP

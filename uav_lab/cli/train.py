@@ -69,8 +69,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _train(args: argparse.Namespace) -> int:
-    from uav_tracker.training.data import SamplerConfig, parse_data_spec
-    from uav_tracker.training.train import TrainConfig, train
+    from uav_lab.training.data import SamplerConfig, parse_data_spec
+    from uav_lab.training.train import TrainConfig, train
 
     empty = args.empty_fraction
     rest = 1.0 - empty
@@ -94,9 +94,9 @@ def _train(args: argparse.Namespace) -> int:
 
 
 def _evaluate(args: argparse.Namespace) -> int:
+    from uav_lab.training.data import parse_data_spec
+    from uav_lab.training.evaluate import EvalConfig, evaluate, format_table
     from uav_tracker.model.predictor import load_predictor
-    from uav_tracker.training.data import parse_data_spec
-    from uav_tracker.training.evaluate import EvalConfig, evaluate, format_table
 
     path = Path(args.model) if args.model else None
     backend = "torch" if path is not None and path.suffix == ".pt" else "onnx"

@@ -6,8 +6,8 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from sitl.scene import Box, Target
-from uav_tracker.geometry import normalised_displacement
+from uav_tracker.geometry.boxes import Box, Target
+from uav_tracker.geometry.image import normalised_displacement
 from uav_tracker.types import Displacement
 
 VISIBLE_FRACTION = 0.5

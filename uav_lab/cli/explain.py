@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from uav_tracker.cli._scene_args import SCENE_HELP, add_scene_arguments, scene_spec_from_args
+from uav_lab.cli._scene_args import SCENE_HELP, add_scene_arguments, scene_spec_from_args
 
 EPILOG = """examples:
   uav-tracker explain ../shared/data/PETS2009/S2L2 --frame 400 --yaw 10 --pitch -5 --out explain.png
@@ -47,10 +47,10 @@ def _explain(args: argparse.Namespace) -> int:
 
 
 def _input(args: argparse.Namespace):
-    from sitl.camera import VirtualCamera
-    from sitl.groundtruth import view_truth
     from sitl.scenes import open_scene
     from sitl.scenes.mot import read_image
+    from uav_tracker.geometry.camera import VirtualCamera
+    from uav_tracker.geometry.truth import view_truth
 
     src = Path(args.scene)
     if src.suffix.lower() in IMAGE_SUFFIXES:

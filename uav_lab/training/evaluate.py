@@ -14,12 +14,12 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from sitl.camera import CameraConfig, VirtualCamera
-from sitl.groundtruth import view_truth
-from sitl.metrics import StillImageError
+from uav_lab.training.data import DataSpec, load_scene_frames
 from uav_tracker.errors import ConfigError
+from uav_tracker.geometry.camera import CameraConfig, VirtualCamera
+from uav_tracker.geometry.truth import view_truth
+from uav_tracker.metrics import StillImageError
 from uav_tracker.model.predictor import Predictor
-from uav_tracker.training.data import DataSpec, load_scene_frames
 from uav_tracker.types import Displacement
 
 log = logging.getLogger(__name__)

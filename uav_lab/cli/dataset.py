@@ -5,9 +5,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from sitl.camera import CameraConfig
 from sitl.scenes import open_scene
-from uav_tracker.cli._scene_args import SCENE_HELP, add_scene_arguments, scene_spec_from_args
+from uav_lab.cli._scene_args import SCENE_HELP, add_scene_arguments, scene_spec_from_args
+from uav_tracker.geometry.camera import CameraConfig
 
 EPILOG = (
     SCENE_HELP

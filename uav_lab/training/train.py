@@ -29,12 +29,12 @@ import torch
 import torch.distributed as dist
 from torch.utils.data import DataLoader, Dataset, Sampler
 
+from uav_lab.training.data import DataSpec, SamplerConfig, WindowSampler, build_sampler
 from uav_tracker.errors import ConfigError
 from uav_tracker.model.checkpoint import load_checkpoint, save_checkpoint
 from uav_tracker.model.config import C3NetConfig
 from uav_tracker.model.network import C3Net, count_macs, parameter_count
 from uav_tracker.model.preprocess import preprocess
-from uav_tracker.training.data import DataSpec, SamplerConfig, WindowSampler, build_sampler
 
 log = logging.getLogger(__name__)
 

@@ -1,8 +1,8 @@
 """Training data: windows sampled on the fly from annotated scene frames, with exact labels.
 
 Every sample is produced the same way the SITL produces a camera image: a
-:class:`sitl.camera.VirtualCamera` window inside a full scene frame, rendered at 320x240, labelled by
-:func:`sitl.groundtruth.view_truth`. Translations therefore change the label exactly (the window is
+:class:`uav_tracker.geometry.camera.VirtualCamera` window inside a full scene frame, rendered at 320x240, labelled by
+:func:`uav_tracker.geometry.truth.view_truth`. Translations therefore change the label exactly (the window is
 sampled from the full frame), and so do scale changes (window sizes other than 320x240, resized).
 
 Sources (``--data`` specs, see :func:`parse_data_spec`):
@@ -30,11 +30,11 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from sitl.camera import CameraConfig, VirtualCamera
-from sitl.groundtruth import view_truth
 from sitl.scene import Box, Target
+from uav_lab.training.augment import PhotometricConfig, photometric
 from uav_tracker.errors import ConfigError, DataError
-from uav_tracker.training.augment import PhotometricConfig, photometric
+from uav_tracker.geometry.camera import CameraConfig, VirtualCamera
+from uav_tracker.geometry.truth import view_truth
 
 log = logging.getLogger(__name__)
 

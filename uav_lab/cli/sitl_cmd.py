@@ -8,8 +8,8 @@ import signal
 import threading
 from typing import Any
 
+from uav_lab.cli._scene_args import SCENE_HELP, add_scene_arguments, add_vehicle_arguments
 from uav_tracker.cli._log_args import add_log_arguments, open_log
-from uav_tracker.cli._scene_args import SCENE_HELP, add_scene_arguments, add_vehicle_arguments
 from uav_tracker.errors import ConfigError
 
 EPILOG = """examples:
@@ -63,10 +63,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from sitl.camera import CameraConfig
     from sitl.scenes import open_scene
     from sitl.vehicle import SitlConfig, SitlVehicle
-    from uav_tracker.cli._scene_args import scene_spec_from_args
+    from uav_lab.cli._scene_args import scene_spec_from_args
+    from uav_tracker.geometry.camera import CameraConfig
 
     spec = scene_spec_from_args(args)
     if args.frames is not None and args.frames < 1:

@@ -18,10 +18,10 @@ from typing import Any
 
 import numpy as np
 
-from sitl.camera import CameraConfig
 from sitl.scene import Scene
 from uav_tracker.controller import Controller, ControllerConfig, ControllerStats
 from uav_tracker.errors import ConfigError
+from uav_tracker.geometry.camera import CameraConfig
 from uav_tracker.link.mavlink import PROTOCOLS, MavlinkGimbalLink, MavlinkLinkConfig
 from uav_tracker.recording import Direction, Level, NullRecorder, Recorder, StepRecord, TruthRecord
 from uav_tracker.steering import OracleSteering, StaticSteering, SteeringMethod

@@ -1,0 +1,1 @@
+"""Benchmarks that need the simulator (registered under ``uav-tracker bench``)."""
