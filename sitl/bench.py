@@ -23,8 +23,8 @@ import time
 import cv2
 import numpy as np
 
-from sitl.manager import Incoming, Outgoing
 from sitl.mav import MavEndpoint
+from sitl.messages import Incoming, Outgoing
 from sitl.scene import Box, Scene, Target
 from sitl.vehicle import SitlConfig, SitlVehicle
 from sitl.video import MjpegStreamer
@@ -84,7 +84,7 @@ def bench_lockstep(frames: int, flavour: str = "ardupilot") -> dict[str, float]:
     client.open()
     sitl = SitlVehicle(
         BenchScene(frames),
-        SitlConfig(mavlink_url=f"udpout:127.0.0.1:{port}", flavour="ardupilot", lockstep=True, lockstep_timeout_s=1.0),
+        SitlConfig(mavlink_url=f"udpout:127.0.0.1:{port}", flavour=flavour, lockstep=True, lockstep_timeout_s=1.0),
     )
     sitl.start()
     try:

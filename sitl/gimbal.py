@@ -32,7 +32,8 @@ class GimbalParams:
     """Dynamics of the ``realistic`` gimbal (ignored by ``ideal``).
 
     ``rate_timeout_s``: rate setpoints stop this long after the last rate command (ArduPilot: 3 s);
-    None keeps them forever (PX4). It applies to both modes and is set by the flavour.
+    None keeps them forever (PX4). It applies to both modes; when None the vehicle sets the
+    flavour's (:attr:`sitl.flavours.FlavourRules.rate_timeout_s`).
     """
 
     max_rate_deg_s: float = 80.0
@@ -68,6 +69,16 @@ class RateSetpoint:
 
 
 Setpoint = AngleSetpoint | RateSetpoint
+
+
+def intersect_limits(a: AngleLimits, b: AngleLimits) -> AngleLimits:
+    """The angles both limits allow (e.g. the camera's and the flavour's mount limits)."""
+    return AngleLimits(
+        pitch_min_deg=max(a.pitch_min_deg, b.pitch_min_deg),
+        pitch_max_deg=min(a.pitch_max_deg, b.pitch_max_deg),
+        yaw_min_deg=max(a.yaw_min_deg, b.yaw_min_deg),
+        yaw_max_deg=min(a.yaw_max_deg, b.yaw_max_deg),
+    )
 
 
 def _finite_or_none(value: float | None) -> float | None:

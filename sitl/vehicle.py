@@ -2,8 +2,9 @@
 
 :class:`SitlVehicle` hovers over a :class:`~sitl.scene.Scene` and renders the virtual camera's
 window at the gimbal's current angles, frame by frame. It heartbeats as an autopilot (compid 1)
-and a gimbal device (compid 154), answers Gimbal Protocol v2 per flavour (:mod:`sitl.manager`),
-streams 281/285, and keeps the ground truth and the paper's metrics of the run.
+and a gimbal device (compid 154), answers Gimbal Protocol v2 (:mod:`sitl.manager`) by the rules
+of one flavour (:mod:`sitl.flavours`), streams 281/285, and keeps the ground truth and the
+paper's metrics of the run.
 
 Lock-step (``lockstep=True``), for each frame ``k``:
 
@@ -30,24 +31,21 @@ import time
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
-from sitl.gimbal import GimbalMode, GimbalModel, GimbalParams
+from sitl.flavours import check_flavour, rules_for
+from sitl.gimbal import GimbalMode, GimbalModel, GimbalParams, intersect_limits
 from sitl.lockstep import LockstepFeed
-from sitl.manager import (
+from sitl.manager import GimbalManager, ManagerConfig
+from sitl.mav import LinkStats, MavEndpoint, check_url
+from sitl.messages import (
     DEVICE_COMPID,
     MANAGER_COMPID,
-    MOUNT_LIMITS,
     MSG_GIMBAL_DEVICE_ATTITUDE_STATUS,
     MSG_GIMBAL_MANAGER_STATUS,
     AttitudeSample,
-    CameraAnnouncement,
-    Flavour,
-    GimbalManager,
     Incoming,
-    ManagerConfig,
     Outgoing,
-    intersect_limits,
 )
-from sitl.mav import LinkStats, MavEndpoint, check_url
+from sitl.reports import CameraAnnouncement
 from sitl.scene import Scene
 from sitl.video import MjpegStreamer, parse_video_url
 from uav_tracker.errors import ConfigError, LinkError
@@ -60,7 +58,6 @@ from uav_tracker.types import AngleLimits, Frame, GimbalAttitude
 log = logging.getLogger(__name__)
 
 HEARTBEAT_INTERVAL_S = 1.0
-AP_RATE_TIMEOUT_S = 3.0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -68,7 +65,8 @@ class SitlConfig:
     """How the SITL runs. See the module docstring for the lock-step protocol."""
 
     mavlink_url: str = "udpout:127.0.0.1:14550"
-    flavour: Flavour = "ardupilot"
+    flavour: str = "ardupilot"
+    """The simulated autopilot: a name in :data:`sitl.flavours.FLAVOURS`."""
     gimbal: GimbalMode = "ideal"
     gimbal_params: GimbalParams | None = None
     camera: CameraConfig = field(default_factory=CameraConfig)
@@ -90,8 +88,7 @@ class SitlConfig:
             check_url(self.mavlink_url)
         except LinkError as e:
             raise ConfigError(str(e)) from e
-        if self.flavour not in ("px4", "ardupilot"):
-            raise ConfigError(f"flavour must be 'px4' or 'ardupilot', got {self.flavour!r}")
+        check_flavour(self.flavour)
         if self.gimbal not in ("ideal", "realistic"):
             raise ConfigError(f"gimbal must be 'ideal' or 'realistic', got {self.gimbal!r}")
         if not (math.isfinite(self.lockstep_timeout_s) and self.lockstep_timeout_s > 0):
@@ -117,10 +114,11 @@ class SitlVehicle:
         self.cfg = cfg
         self.recorder: Recorder = recorder or NullRecorder()
         self.camera = VirtualCamera(scene.frame_size, cfg.camera)
-        self.limits: AngleLimits = intersect_limits(self.camera.limits(), MOUNT_LIMITS[cfg.flavour])
+        rules = rules_for(cfg.flavour)
+        self.limits: AngleLimits = intersect_limits(self.camera.limits(), rules.mount_limits)
         params = cfg.gimbal_params or GimbalParams()
-        if cfg.flavour == "ardupilot" and params.rate_timeout_s is None:
-            params = replace(params, rate_timeout_s=AP_RATE_TIMEOUT_S)
+        if params.rate_timeout_s is None and rules.rate_timeout_s is not None:
+            params = replace(params, rate_timeout_s=rules.rate_timeout_s)
         self.gimbal = GimbalModel(
             mode=cfg.gimbal,
             limits=self.limits,
@@ -253,9 +251,9 @@ class SitlVehicle:
         return self._mav.local_port
 
     def dropped(self) -> dict[str, int]:
-        """What the SITL ignored, by reason (plus parse errors and unknown ids)."""
+        """What the SITL ignored, by :class:`~sitl.messages.DropReason` value (plus parse errors and unknown ids)."""
         with self._lock:
-            out = dict(self.manager.dropped)
+            out = {reason.value: n for reason, n in self.manager.dropped.items()}
         out["parse_errors"] = self._mav.stats.parse_errors
         out["unknown_message_ids"] = self.unknown_messages
         return out
@@ -300,8 +298,15 @@ class SitlVehicle:
         for level, text in reaction.events:
             getattr(log, level)(text)
             self.recorder.record_event(t_ns, level, text)
-        if reaction.dropped:
-            log.debug("dropped %s from %d/%d: %s", msg.msg_type, msg.src_system, msg.src_component, reaction.dropped)
+        if reaction.dropped is not None:
+            log.debug(
+                "dropped %s from %d/%d (%s): %s",
+                msg.msg_type,
+                msg.src_system,
+                msg.src_component,
+                reaction.dropped.value,
+                reaction.detail,
+            )
 
     # --- threads --------------------------------------------------------------------------
     def _schedule_loop(self) -> None:

@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from sitl.flavours import FLAVOUR_NAMES
 from sitl.scene import Scene
 from uav_tracker.controller import Controller, ControllerConfig, ControllerStats
 from uav_tracker.errors import ConfigError
@@ -29,7 +30,7 @@ from uav_tracker.steering import OracleSteering, StaticSteering, SteeringMethod
 log = logging.getLogger(__name__)
 
 METHODS = ("c3net", "oracle", "static")
-FLAVOURS = ("ardupilot", "px4")
+FLAVOURS = FLAVOUR_NAMES
 GIMBALS = ("ideal", "realistic")
 JSON_KEYS = ("avg_targets_in_fov", "monitoring_time", "avg_centroid_distance_px", "frames", "fps")
 
@@ -183,8 +184,8 @@ def run_replay(
         feed = sitl.lockstep_feed()
         feed.open()
         steering = steering_factory(sitl)
-        recorder.record_run_info({"steering": steering.run_info()})
         controller = Controller(feed, steering, link, config.controller_config(), recorder)
+        recorder.record_run_info({"control_law": controller.run_info()})
         t0 = time.perf_counter()
         stats = controller.run(on_step=on_step)
         elapsed_s = time.perf_counter() - t0

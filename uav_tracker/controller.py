@@ -5,39 +5,42 @@ One :meth:`Controller.step` per frame, in lock-step with the source:
 1. when the frame carries the autopilot's capture time (``sim_time_ms``, the SITL), wait for the
    gimbal attitude of that instant so the setpoint is relative to where the camera looked;
 2. steering gives a normalised displacement; NaN/ModelError -> *hold*; a bad frame -> skipped;
-3. the smoothing pipeline (WMA, gain, dead-band) and paper Eq. 1 give the angle deltas;
-4. setpoint = current attitude + delta, clamped to the manager's limits (or a rate in rate mode);
+3. the smoothing pipeline (WMA, gain, dead-band) shapes it;
+4. the control law (:mod:`uav_tracker.control`, chosen once from the config) turns it into a
+   command: setpoint = current attitude + the Eq. 1 delta, clamped to the manager's limits, sent as
+   an angle (:class:`AngleLaw`) or as the rate that reaches it (:class:`RateLaw`);
 5. ``link.send`` -- exactly one setpoint per frame (a hold re-sends the last setpoint), so a
-   lock-step simulator always advances;
-6. the step and its per-stage latencies go to the recorder.
+   lock-step simulator always advances; the link returns what it put on the wire (:class:`Sent`);
+6. the step (with its :class:`StepOutcome`) and its per-stage latencies go to the recorder.
 
 No ``if sim:`` here: the SITL and real hardware sit behind the same two seams.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any
 
 import numpy as np
 
+from uav_tracker.control import CONTROL_MODES, AngleLaw, ControlLaw, ControlMode, RateLaw
 from uav_tracker.errors import ConfigError, FrameError, ModelError, SourceError
-from uav_tracker.geometry import FieldOfView, displacement_to_angles_deg
+from uav_tracker.geometry import FieldOfView
 from uav_tracker.link.base import GimbalLink, LinkState
-from uav_tracker.recording import NullRecorder, Recorder, StepRecord
+from uav_tracker.recording import NullRecorder, Recorder, StepOutcome, StepRecord
 from uav_tracker.smoothing import DeadBand, Gain, Pipeline, Stage, WeightedMovingAverage
 from uav_tracker.sources.base import FrameSource
 from uav_tracker.steering import SteeringMethod
-from uav_tracker.types import Displacement, Frame, GimbalAttitude, MotionCommand
+from uav_tracker.types import AngleCommand, Command, Displacement, Frame, GimbalAttitude
 
 log = logging.getLogger(__name__)
 
-ControlMode = Literal["angle", "rate"]
 _NAN = float("nan")
 
 
@@ -49,6 +52,7 @@ class ControllerConfig:
     exact_angles: bool = False
     """Use ``atan(label * tan(FoV/2))`` instead of ``label * FoV/2``."""
     mode: ControlMode = "angle"
+    """``angle``: absolute setpoints (:class:`AngleLaw`); ``rate``: the rates that reach them (:class:`RateLaw`)."""
     max_rate_deg_s: float = 90.0
     """Rate mode: the largest commanded rate per axis."""
     gain: float = 1.0
@@ -62,7 +66,7 @@ class ControllerConfig:
     record_frames: bool = True
 
     def __post_init__(self) -> None:
-        if self.mode not in ("angle", "rate"):
+        if self.mode not in CONTROL_MODES:
             raise ConfigError(f"controller mode must be 'angle' or 'rate', got {self.mode!r}")
         if self.wma_k < 1:
             raise ConfigError(f"wma_k must be >= 1, got {self.wma_k}")
@@ -81,6 +85,12 @@ class ControllerConfig:
         if self.dead_band > 0.0:
             stages.append(DeadBand(self.dead_band))
         return Pipeline(stages)
+
+    def control_law(self) -> ControlLaw:
+        """The control law this config describes (chosen once: the controller's step has no mode branches)."""
+        if self.mode == "rate":
+            return RateLaw(fov=self.fov, exact_angles=self.exact_angles, max_rate_deg_s=self.max_rate_deg_s)
+        return AngleLaw(fov=self.fov, exact_angles=self.exact_angles)
 
 
 @dataclass
@@ -154,9 +164,10 @@ class Controller:
         self.config = config or ControllerConfig()
         self.recorder: Recorder = recorder or NullRecorder()
         self.pipeline = self.config.pipeline()
+        self.law = self.config.control_law()
         self.stats = ControllerStats()
-        self._last_sent: MotionCommand | None = None
-        self._last_target: tuple[float, float] | None = None
+        self._last_target: AngleCommand | None = None
+        """The last angle setpoint the link sent (a rate sent over v2 leaves it unchanged)."""
         self._last_frame_s: float | None = None
         self._warn = _RateLimitedLog(self.config.error_log_interval_s)
 
@@ -178,6 +189,7 @@ class Controller:
         latency["sync"] = (t1 - t0) / 1e6
 
         raw: Displacement | None = None
+        outcome = StepOutcome.STEERED
         try:
             validate_frame(frame)
             raw = self.steering.predict(frame)
@@ -187,10 +199,12 @@ class Controller:
             self.stats.frames_skipped += 1
             self._warn("frame", f"frame skipped: {e}", self.recorder)
             raw = None
+            outcome = StepOutcome.SKIPPED
         except ModelError as e:
             self.stats.holds += 1
             self._warn("model", f"holding the gimbal: {e}", self.recorder)
             raw = None
+            outcome = StepOutcome.HELD
         t2 = time.perf_counter_ns()
         stage_ms = dict(self.steering.last_latency_ms)
         if stage_ms:
@@ -205,7 +219,7 @@ class Controller:
         self._last_frame_s = frame_s
 
         smoothed: Displacement | None = None
-        command: MotionCommand | None
+        command: Command | None
         if raw is not None:
             smoothed = self.pipeline.apply(raw)
             t3 = time.perf_counter_ns()
@@ -222,24 +236,30 @@ class Controller:
         latency["total"] = (t4 - t0) / 1e6
 
         self.stats.frames += 1
+        angles = rates = None
         if sent is not None:
             self.stats.setpoints_sent += 1
-            self._last_sent = sent
-            if math.isfinite(sent.pitch_deg) and math.isfinite(sent.yaw_deg):
-                self._last_target = (sent.pitch_deg, sent.yaw_deg)
+            angles, rates = sent.angles, sent.rates
+            if angles is not None and math.isfinite(angles.pitch_deg) and math.isfinite(angles.yaw_deg):
+                self._last_target = angles
         else:
             self.stats.not_sent += 1
+            outcome = StepOutcome.NOT_SENT
         record = StepRecord(
             frame_index=frame.index,
             raw_x=raw.x if raw is not None else _NAN,
             raw_y=raw.y if raw is not None else _NAN,
             smoothed_x=smoothed.x if smoothed is not None else _NAN,
             smoothed_y=smoothed.y if smoothed is not None else _NAN,
-            commanded_pitch_deg=sent.pitch_deg if sent is not None else None,
-            commanded_yaw_deg=sent.yaw_deg if sent is not None else None,
+            commanded_pitch_deg=angles.pitch_deg if angles is not None else None,
+            commanded_yaw_deg=angles.yaw_deg if angles is not None else None,
             reported_pitch_deg=att.pitch_deg if att is not None else None,
             reported_yaw_deg=att.yaw_deg if att is not None else None,
             latency_ms=latency,
+            commanded_pitch_rate_deg_s=rates.pitch_rate_deg_s if rates is not None else None,
+            commanded_yaw_rate_deg_s=rates.yaw_rate_deg_s if rates is not None else None,
+            command_msg_id=sent.msg_id if sent is not None else None,
+            outcome=outcome,
         )
         self.stats.last_step = record
         now_ns = time.monotonic_ns()
@@ -248,33 +268,41 @@ class Controller:
             self.recorder.record_frame(frame.t_ns, frame.index, frame.image)
         return record
 
-    def _command_for(self, d: Displacement, att: GimbalAttitude | None, dt_s: float) -> MotionCommand | None:
-        cfg = self.config
-        d_pitch, d_yaw = displacement_to_angles_deg(d, cfg.fov, exact=cfg.exact_angles)
+    def _command_for(self, d: Displacement, att: GimbalAttitude | None, dt_s: float) -> Command | None:
+        """The control law's command from where the gimbal points (else the last setpoint), None if unknown."""
         if att is not None:
-            base = (att.pitch_deg, att.yaw_deg)
+            base = AngleCommand(pitch_deg=att.pitch_deg, yaw_deg=att.yaw_deg)
         elif self._last_target is not None:
             base = self._last_target
         else:
             return None  # nothing known about where the gimbal points yet
-        pitch, yaw = self.link.limits().clamp(base[0] + d_pitch, base[1] + d_yaw)
-        if cfg.mode == "angle":
-            return MotionCommand(pitch_deg=pitch, yaw_deg=yaw)
-        lim = cfg.max_rate_deg_s
-        pitch_rate = min(max((pitch - base[0]) / dt_s, -lim), lim)
-        yaw_rate = min(max((yaw - base[1]) / dt_s, -lim), lim)
-        return MotionCommand(pitch_deg=pitch, yaw_deg=yaw, pitch_rate_deg_s=pitch_rate, yaw_rate_deg_s=yaw_rate)
+        return self.law.command(d, base, self.link.limits(), dt_s)
 
-    def _hold_command(self, att: GimbalAttitude | None) -> MotionCommand | None:
+    def _hold_command(self, att: GimbalAttitude | None) -> Command | None:
         """Keep the gimbal where it is going: the last angle setpoint, else the current attitude."""
         target = self._last_target
         if target is None and att is not None:
-            target = (att.pitch_deg, att.yaw_deg)
+            target = AngleCommand(pitch_deg=att.pitch_deg, yaw_deg=att.yaw_deg)
         if target is None:
             return None
-        if self.config.mode == "rate":
-            return MotionCommand(pitch_deg=target[0], yaw_deg=target[1], pitch_rate_deg_s=0.0, yaw_rate_deg_s=0.0)
-        return MotionCommand(pitch_deg=target[0], yaw_deg=target[1])
+        return self.law.hold(target)
+
+    def run_info(self) -> dict[str, Any]:
+        """The full control law, for the flight log's ``/run/info`` (call after ``link.connect()``).
+
+        ``controller``: every :class:`ControllerConfig` field (FoV, exact-angles, mode, max rate, gain,
+        dead-band, WMA K, ...) straight from the dataclass; ``steering``: the method's own
+        :meth:`~uav_tracker.steering.SteeringMethod.run_info` (method, model path and hash, backend);
+        ``link``: the protocol chosen at connection and the gimbal manager's angle limits.
+        """
+        return {
+            "controller": dataclasses.asdict(self.config),
+            "steering": self.steering.run_info(),
+            "link": {
+                "protocol": getattr(self.link, "protocol", type(self.link).__name__),
+                "limits": dataclasses.asdict(self.link.limits()),
+            },
+        }
 
     def _track_state(self) -> None:
         """Reset the smoothing and the steering whenever the link leaves or re-enters READY."""

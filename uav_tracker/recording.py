@@ -4,16 +4,28 @@
 lives in :mod:`uav_tracker.log` (Foxglove well-known schemas). Every method must be cheap and must
 never raise into the control loop: an implementation that fails stops recording and reports it.
 Timestamps are ``time.monotonic_ns()`` of the running process (one time base for the whole log).
+
+The records carry their own wire form, so the recorder and every log reader agree by construction:
+:meth:`StepRecord.to_json` / :meth:`StepRecord.from_json` name the JSON keys after the dataclass
+fields (``/controller/step``; NaN is written as ``null`` and read back as NaN, the outcome as its
+value), and :meth:`TruthRecord.to_json` / :meth:`TruthRecord.from_json` hold the ``/sitl/truth``
+layout in one place.
 """
 
 from __future__ import annotations
 
+import functools
+import math
+import types
+import typing
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
-from enum import StrEnum
+from dataclasses import MISSING, dataclass, field, fields
+from enum import Enum, StrEnum
 from typing import Any, Literal, Protocol
 
 import numpy as np
+
+from uav_tracker.errors import LogError
 
 
 class StepOutcome(StrEnum):
@@ -55,6 +67,25 @@ class StepRecord:
     command_msg_id: int | None = None
     outcome: StepOutcome = StepOutcome.STEERED
 
+    def to_json(self) -> dict[str, Any]:
+        """The ``/controller/step`` JSON object: one key per field, named as the field.
+
+        NaN becomes ``null`` (JSON has no NaN), the outcome its value (``"held"``), the latency
+        mapping a plain object.
+        """
+        return {f.name: _json_value(getattr(self, f.name)) for f in fields(self)}
+
+    @classmethod
+    def from_json(cls, obj: Mapping[str, Any]) -> StepRecord:
+        """The record of a ``/controller/step`` JSON object (inverse of :meth:`to_json`).
+
+        ``null`` reads back as NaN for a float field and as None for an optional one. Logs written
+        before the keys were the field names still read (:data:`STEP_JSON_ALIASES`); fields they
+        lack (the rate pair, the message id, the outcome) take the dataclass defaults. Unknown keys
+        are ignored. A missing required field or a value of the wrong type raises LogError.
+        """
+        return _record_from_json(cls, obj, STEP_JSON_ALIASES)
+
 
 @dataclass(frozen=True, slots=True)
 class TruthRecord:
@@ -71,6 +102,137 @@ class TruthRecord:
     yaw_deg: float
     metrics: Mapping[str, float | int | None] = field(default_factory=dict)
     """Running monitoring metrics so far (MonitoringResult.as_dict())."""
+
+    def to_json(self) -> dict[str, Any]:
+        """The ``/sitl/truth`` JSON object (the layout Foxglove plots by path; NaN as ``null``).
+
+        One object per box with its ``visible`` flag, the centroid as ``centroid_x_px`` /
+        ``centroid_y_px``. The running metrics are not part of it: the recorder writes them to ``/sitl/metrics``.
+        """
+        visible = {int(i) for i in self.visible_ids}
+        centroid = self.centroid_px
+        obj = {
+            "frame_index": self.frame_index,
+            "boxes": [
+                {"id": int(i), "left": left, "top": top, "width": w, "height": h, "visible": int(i) in visible}
+                for (i, left, top, w, h) in self.boxes
+            ],
+            "visible_count": len(visible),
+            "centroid_x_px": centroid[0] if centroid is not None else None,
+            "centroid_y_px": centroid[1] if centroid is not None else None,
+            "label_x": self.label_x,
+            "label_y": self.label_y,
+            "pitch_deg": self.pitch_deg,
+            "yaw_deg": self.yaw_deg,
+        }
+        return {k: _json_value(v) for k, v in obj.items()}
+
+    @classmethod
+    def from_json(cls, obj: Mapping[str, Any]) -> TruthRecord:
+        """The record of a ``/sitl/truth`` JSON object (inverse of :meth:`to_json`, without ``metrics``).
+
+        ``visible_ids`` are the boxes flagged visible (a visible target always overlaps the window,
+        so its box is there). ``null`` floats read back as NaN. Raises LogError when malformed.
+        """
+        try:
+            boxes = [(int(b["id"]), _float(b["left"]), _float(b["top"]), _float(b["width"]), _float(b["height"]))
+                     for b in obj.get("boxes", [])]
+            visible = [int(b["id"]) for b in obj.get("boxes", []) if b.get("visible")]
+            cx, cy = obj.get("centroid_x_px"), obj.get("centroid_y_px")
+            return cls(
+                frame_index=_int(obj["frame_index"]),
+                boxes=boxes,
+                visible_ids=visible,
+                centroid_px=(_float(cx), _float(cy)) if cx is not None and cy is not None else None,
+                label_x=_float(obj.get("label_x")),
+                label_y=_float(obj.get("label_y")),
+                pitch_deg=_float(obj.get("pitch_deg")),
+                yaw_deg=_float(obj.get("yaw_deg")),
+            )
+        except (KeyError, TypeError, ValueError, AttributeError) as e:
+            raise LogError(f"malformed /sitl/truth message: {type(e).__name__}: {e}") from e
+
+
+STEP_JSON_ALIASES: Mapping[str, str] = {"wma_x": "smoothed_x", "wma_y": "smoothed_y"}
+"""Old ``/controller/step`` keys -> field names: logs recorded before the JSON keys were the field
+names called the smoothed output after the WMA."""
+
+
+def _json_value(v: Any) -> Any:
+    """A field value as plain JSON: NaN/inf -> None, enum -> its value, numpy -> Python, mapping -> dict."""
+    if isinstance(v, np.generic):
+        v = v.item()
+    if isinstance(v, Enum):
+        return v.value
+    if isinstance(v, float):
+        return v if math.isfinite(v) else None
+    if isinstance(v, Mapping):
+        return {str(k): _json_value(x) for k, x in v.items()}
+    if isinstance(v, list | tuple):
+        return [_json_value(x) for x in v]
+    return v
+
+
+def _float(v: Any) -> float:
+    """A JSON number as a float; ``null`` is NaN (how NaN was written)."""
+    if v is None:
+        return math.nan
+    if isinstance(v, bool) or not isinstance(v, int | float):
+        raise TypeError(f"expected a number or null, got {v!r}")
+    return float(v)
+
+
+def _int(v: Any) -> int:
+    """A JSON integer (a float with an integral value is accepted)."""
+    if isinstance(v, bool) or not isinstance(v, int | float) or not float(v).is_integer():
+        raise TypeError(f"expected an integer, got {v!r}")
+    return int(v)
+
+
+def _decode(tp: Any, v: Any) -> Any:
+    """A JSON value as the field type ``tp`` (float, int, ``X | None``, a StrEnum, ``Mapping[str, X]``)."""
+    origin = typing.get_origin(tp)
+    if origin in (typing.Union, types.UnionType):
+        args = [a for a in typing.get_args(tp) if a is not type(None)]
+        if v is None:
+            return None
+        return _decode(args[0], v)
+    if tp is float:
+        return _float(v)
+    if tp is int:
+        return _int(v)
+    if isinstance(tp, type) and issubclass(tp, Enum):
+        return tp(v)
+    if origin in (Mapping, dict):
+        if not isinstance(v, Mapping):
+            raise TypeError(f"expected an object, got {v!r}")
+        value_type = typing.get_args(tp)[1]
+        return {str(k): _decode(value_type, x) for k, x in v.items()}
+    return v
+
+
+@functools.cache
+def field_types(cls: type) -> dict[str, Any]:
+    """The resolved type of every field of a record dataclass (what :meth:`StepRecord.from_json` decodes by)."""
+    hints = typing.get_type_hints(cls)
+    return {f.name: hints[f.name] for f in fields(cls)}
+
+
+def _record_from_json(cls: type[Any], obj: Mapping[str, Any], aliases: Mapping[str, str]) -> Any:
+    if not isinstance(obj, Mapping):
+        raise LogError(f"malformed {cls.__name__} JSON: expected an object, got {type(obj).__name__}")
+    renamed = {aliases.get(k, k): v for k, v in obj.items()}
+    kwargs: dict[str, Any] = {}
+    for f in fields(cls):
+        if f.name not in renamed:
+            if f.default is MISSING and f.default_factory is MISSING:
+                raise LogError(f"malformed {cls.__name__} JSON: no {f.name!r} in {sorted(obj)}")
+            continue
+        try:
+            kwargs[f.name] = _decode(field_types(cls)[f.name], renamed[f.name])
+        except (TypeError, ValueError) as e:
+            raise LogError(f"malformed {cls.__name__} JSON: {f.name!r}: {e}") from e
+    return cls(**kwargs)
 
 
 Direction = Literal["in", "out"]

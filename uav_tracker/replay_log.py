@@ -26,6 +26,7 @@ from uav_tracker.errors import LogError
 from uav_tracker.geometry import FieldOfView, displacement_to_angles_deg, vertical_fov_deg
 from uav_tracker.log import topics
 from uav_tracker.log.reader import LogReader
+from uav_tracker.recording import StepRecord
 from uav_tracker.types import Displacement
 
 logger = logging.getLogger(__name__)
@@ -123,10 +124,9 @@ def replay_log(config: ReplayLogConfig) -> ReplayLogResult:
         for kv in d.get("metadata", []):
             if kv.get("key") == "frame_index":
                 index_by_time[m.log_time_ns] = int(kv.get("value", -1))
-    steps = {int(s["frame_index"]): s for s in (m.decode() for m in data.get(topics.CONTROLLER_STEP, []))
-             if isinstance(s.get("frame_index"), int)}
-    step_times = sorted((m.log_time_ns, int(m.decode().get("frame_index", -1)))
-                        for m in data.get(topics.CONTROLLER_STEP, []))
+    recorded = [(m.log_time_ns, StepRecord.from_json(m.decode())) for m in data.get(topics.CONTROLLER_STEP, [])]
+    steps = {s.frame_index: s for _, s in recorded}
+    step_times = sorted((t, s.frame_index) for t, s in recorded)
     if not steps:
         notes.append(f"no {topics.CONTROLLER_STEP} in the log: nothing to compare with")
 
@@ -150,7 +150,7 @@ def replay_log(config: ReplayLogConfig) -> ReplayLogResult:
     wma = WeightedMovingAverage(k=config.wma_k)
     raw_dx, raw_dy, wma_dx, wma_dy, pitch_d, yaw_d = [], [], [], [], [], []
     agree_p = agree_y = 0
-    replayed = bad = filled = 0
+    replayed = bad = filled = no_output = 0
 
     def predict(m: Any) -> Displacement | None:
         img = cv2.imdecode(np.frombuffer(m.decode().get("data", b""), dtype=np.uint8), cv2.IMREAD_COLOR)
@@ -160,7 +160,11 @@ def replay_log(config: ReplayLogConfig) -> ReplayLogResult:
     # history right with the recorded raw output, so the smoothed values stay comparable.
     for idx in sorted(steps):
         rec = steps[idx]
-        rx, ry = float(rec.get("raw_x", 0.0)), float(rec.get("raw_y", 0.0))
+        rx, ry = rec.raw_x, rec.raw_y
+        if not (math.isfinite(rx) and math.isfinite(ry)):
+            # Held or skipped in flight: no model output to compare, and the flight's WMA never saw it.
+            no_output += 1
+            continue
         m = image_by_index.get(idx)
         raw = predict(m) if m is not None else None
         if m is not None and raw is None:
@@ -172,7 +176,7 @@ def replay_log(config: ReplayLogConfig) -> ReplayLogResult:
         replayed += 1
         smooth = wma.apply(raw)
         pitch, yaw = displacement_to_angles_deg(smooth, fov)
-        wx, wy = float(rec.get("wma_x", 0.0)), float(rec.get("wma_y", 0.0))
+        wx, wy = rec.smoothed_x, rec.smoothed_y
         rp, ryaw = displacement_to_angles_deg(Displacement(wx, wy), fov)
         raw_dx.append(abs(raw.x - rx))
         raw_dy.append(abs(raw.y - ry))
@@ -190,6 +194,8 @@ def replay_log(config: ReplayLogConfig) -> ReplayLogResult:
     if steps and filled and image_by_index:
         notes.append(f"{filled} recorded steps have no image (1 frame in {every_nth} recorded): their recorded raw "
                      "outputs fill the WMA history")
+    if no_output:
+        notes.append(f"{no_output} recorded steps had no model output (held or skipped): not compared")
     if bad:
         notes.append(f"{bad} undecodable frames skipped")
     n = len(raw_dx)

@@ -15,11 +15,23 @@ from typing import Any, Protocol
 from uav_tracker.types import Displacement, Frame
 
 
-class Predictor(Protocol):
-    """What :class:`C3NetSteering` needs from a model (``uav_tracker.model.predictor``)."""
+class DisplacementModel(Protocol):
+    """What :class:`C3NetSteering` needs from a model (:class:`uav_tracker.model.predictor.Predictor`).
+
+    A model that also has ``predict_timed(image_bgr) -> (Displacement, {stage: ms})`` (the model
+    package's predictors do: ``resize``, ``infer``) is timed per stage; any other is timed as a whole.
+    """
 
     def predict(self, image_bgr: Any) -> Displacement:
         """Displacement for one BGR image; raises ModelError (NaN output) or FrameError (bad frame)."""
+        ...
+
+
+class TimedDisplacementModel(DisplacementModel, Protocol):
+    """A :class:`DisplacementModel` that reports the latency of its own stages."""
+
+    def predict_timed(self, image_bgr: Any) -> tuple[Displacement, Mapping[str, float]]:
+        """:meth:`predict` and the time of each stage in ms (e.g. ``{"resize": .., "infer": ..}``)."""
         ...
 
 
@@ -46,19 +58,22 @@ class SteeringMethod(ABC):
 
 
 class C3NetSteering(SteeringMethod):
-    """C3Net through a :class:`Predictor` (onnxruntime by default, torch optional).
+    """C3Net through a :class:`DisplacementModel` (onnxruntime by default, torch optional).
 
-    With a :class:`uav_tracker.model.predictor.Predictor` the two stages are timed separately
-    (``resize``: preprocessing to the network input; ``infer``: the network); any other predictor
-    is timed as a whole (``infer``).
+    A model with ``predict_timed`` (:class:`uav_tracker.model.predictor.Predictor`) reports its
+    stages separately (``resize``: preprocessing to the network input; ``infer``: the network); any
+    other model is timed as a whole (``infer``).
     """
 
     name = "c3net"
 
-    def __init__(self, predictor: Predictor) -> None:
+    def __init__(self, predictor: DisplacementModel) -> None:
         self.predictor = predictor
-        self._latency: dict[str, float] = {}
-        self._staged = _staged_predictor(predictor)
+        self._latency: Mapping[str, float] = {}
+        timed = getattr(predictor, "predict_timed", None)
+        self._predict_timed: Callable[[Any], tuple[Displacement, Mapping[str, float]]] | None = (
+            timed if callable(timed) else None
+        )
 
     @classmethod
     def from_path(cls, path: str | None = None, *, backend: str = "onnx", threads: int = 1) -> C3NetSteering:
@@ -68,18 +83,13 @@ class C3NetSteering(SteeringMethod):
         return cls(load_predictor(path, backend=backend, threads=threads))
 
     def predict(self, frame: Frame) -> Displacement:
+        if self._predict_timed is not None:
+            out, self._latency = self._predict_timed(frame.image)
+            return out
         t0 = time.perf_counter_ns()
-        if self._staged is not None:
-            preprocess, p = self._staged
-            batch = preprocess(frame.image, size=p.input_size)
-            t1 = time.perf_counter_ns()
-            out = p._checked(p._run(batch))
-            t2 = time.perf_counter_ns()
-            self._latency = {"resize": (t1 - t0) / 1e6, "infer": (t2 - t1) / 1e6}
-            return Displacement(float(out[0, 0]), float(out[0, 1]))
-        out_d = self.predictor.predict(frame.image)
+        out = self.predictor.predict(frame.image)
         self._latency = {"infer": (time.perf_counter_ns() - t0) / 1e6}
-        return out_d
+        return out
 
     @property
     def last_latency_ms(self) -> Mapping[str, float]:
@@ -92,18 +102,6 @@ class C3NetSteering(SteeringMethod):
             "model_hash": getattr(self.predictor, "model_hash", ""),
             "backend": getattr(self.predictor, "name", type(self.predictor).__name__),
         }
-
-
-def _staged_predictor(predictor: Any) -> tuple[Callable[..., Any], Any] | None:
-    """``(preprocess, predictor)`` when the predictor is the model package's (stage timing), else None."""
-    try:
-        from uav_tracker.model.predictor import Predictor as ModelPredictor
-        from uav_tracker.model.preprocess import preprocess
-    except ImportError:
-        return None
-    if isinstance(predictor, ModelPredictor) and type(predictor).predict is ModelPredictor.predict:
-        return preprocess, predictor
-    return None
 
 
 class OracleSteering(SteeringMethod):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+import time
 from collections.abc import Iterable
 
 import numpy as np
@@ -10,17 +12,43 @@ from uav_tracker.errors import SourceError
 from uav_tracker.link.base import GimbalLink, LinkState
 from uav_tracker.sources.base import FrameSource, SourceStats
 from uav_tracker.steering import SteeringMethod
-from uav_tracker.types import AngleLimits, Displacement, Frame, GimbalAttitude, MotionCommand
+from uav_tracker.types import (
+    AngleCommand,
+    AngleLimits,
+    Command,
+    Displacement,
+    Frame,
+    GimbalAttitude,
+    RateCommand,
+    Sent,
+)
 
 
 class FakeGimbalLink(GimbalLink):
-    """Reaches every commanded angle immediately; records what it was sent."""
+    """Reaches every commanded angle (a rate's target) at once (attitude ``time_boot_ms`` + 33); records what it sent.
 
-    def __init__(self, limits: AngleLimits | None = None, attitude: GimbalAttitude | None = None) -> None:
+    It keeps the :class:`GimbalLink` contract (``uav_tracker.link.checks.check_link`` passes).
+
+    ``rates=False`` behaves like a protocol without rates (legacy DO_MOUNT_CONTROL): a rate request
+    is sent as its angle target. ``msg_id`` is what :class:`Sent` reports.
+    """
+
+    def __init__(
+        self,
+        limits: AngleLimits | None = None,
+        attitude: GimbalAttitude | None = None,
+        *,
+        rates: bool = True,
+        msg_id: int = 0,
+    ) -> None:
         self._limits = limits or AngleLimits(pitch_min_deg=-30, pitch_max_deg=30, yaw_min_deg=-45, yaw_max_deg=45)
-        self._attitude = attitude or GimbalAttitude(pitch_deg=0.0, yaw_deg=0.0)
+        self._attitude: GimbalAttitude | None = attitude or GimbalAttitude(pitch_deg=0.0, yaw_deg=0.0)
         self._state = LinkState.DISCONNECTED
-        self.sent: list[MotionCommand] = []
+        self.rates = rates
+        self.msg_id = msg_id
+        self.protocol = "fake" if rates else "fake-angles-only"
+        self.requested: list[Command] = []
+        self.sent: list[Command] = []
 
     def connect(self, timeout_s: float = 10.0) -> None:
         self._state = LinkState.READY
@@ -32,6 +60,10 @@ class FakeGimbalLink(GimbalLink):
     def set_state(self, state: LinkState) -> None:
         self._state = state
 
+    def set_attitude(self, attitude: GimbalAttitude | None) -> None:
+        """Where the gimbal is now (it has not reached the last setpoint; None: no report yet)."""
+        self._attitude = attitude
+
     def limits(self) -> AngleLimits:
         return self._limits
 
@@ -39,21 +71,33 @@ class FakeGimbalLink(GimbalLink):
         return self._attitude
 
     def wait_attitude(self, newer_than_ms: int, timeout_s: float) -> GimbalAttitude | None:
-        return self._attitude
+        att = self._attitude
+        if att is not None and att.time_boot_ms >= newer_than_ms:
+            return att
+        time.sleep(timeout_s)  # nothing reports a newer attitude while we wait
+        return None
 
-    def send(self, command: MotionCommand) -> MotionCommand | None:
+    def send(self, command: Command) -> Sent | None:
         if self._state is not LinkState.READY:
             return None
-        pitch, yaw = self._limits.clamp(command.pitch_deg, command.yaw_deg)
-        sent = MotionCommand(
-            pitch_deg=pitch,
-            yaw_deg=yaw,
-            pitch_rate_deg_s=command.pitch_rate_deg_s,
-            yaw_rate_deg_s=command.yaw_rate_deg_s,
-        )
-        self.sent.append(sent)
-        self._attitude = GimbalAttitude(pitch_deg=pitch, yaw_deg=yaw, time_boot_ms=self._attitude.time_boot_ms + 33)
-        return sent
+        self.requested.append(command)
+        target = command.target if isinstance(command, RateCommand) else command
+        if target is not None:
+            if not target.is_finite():
+                return None  # the GimbalLink contract: non-finite angles are refused
+            target = AngleCommand(*self._limits.clamp(target.pitch_deg, target.yaw_deg))
+        if isinstance(command, RateCommand) and self.rates:  # a NaN rate goes out as 0, like on MAVLink
+            rates = (r if math.isfinite(r) else 0.0 for r in (command.pitch_rate_deg_s, command.yaw_rate_deg_s))
+            command = RateCommand(*rates, target=target)
+        elif target is None:
+            return None  # angles only, and the rate request names no angle
+        else:
+            command = target
+        self.sent.append(command)
+        if target is not None:
+            t_ms = (self._attitude.time_boot_ms if self._attitude is not None else 0) + 33
+            self._attitude = GimbalAttitude(pitch_deg=target.pitch_deg, yaw_deg=target.yaw_deg, time_boot_ms=t_ms)
+        return Sent(command, msg_id=self.msg_id)
 
     def disconnect(self) -> None:
         self._state = LinkState.DISCONNECTED

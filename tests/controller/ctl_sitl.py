@@ -3,16 +3,15 @@ that can cut the radio link, and a fake PX4 that refuses gimbal control."""
 
 from __future__ import annotations
 
-import os
 import socket
 import threading
 import time
 
 import numpy as np
-
-os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil
+from pymavlink.dialects.v20 import all as mavlink2
 
+from sitl.mav import speak_mavlink2
 from sitl.scene import Box, Scene, Target
 from uav_tracker.recording import NullRecorder
 
@@ -143,7 +142,7 @@ class RefusingPx4:
     def __init__(
         self,
         link_port: int,
-        result: int = mavutil.mavlink.MAV_RESULT_DENIED,
+        result: int = mavlink2.MAV_RESULT_DENIED,
         reason: str = "gimbal: RC has exclusive control",
         signing_key: bytes | None = None,
         ignore_first_configures: int = 0,
@@ -151,6 +150,7 @@ class RefusingPx4:
         self.ignore_first_configures = ignore_first_configures
         self.configure_confirmations: list[int] = []
         self.conn = mavutil.mavlink_connection(f"udpout:127.0.0.1:{link_port}", source_system=1, source_component=1)
+        speak_mavlink2(self.conn)  # explicitly, whatever imported pymavlink first
         if signing_key is not None:
             self.conn.setup_signing(signing_key, sign_outgoing=True)
         self.signed_in = 0
@@ -163,13 +163,13 @@ class RefusingPx4:
             t.start()
 
     def _hb(self):
-        m = mavutil.mavlink
+        m = mavlink2
         while not self._stop.is_set():
             self.conn.mav.heartbeat_send(m.MAV_TYPE_QUADROTOR, m.MAV_AUTOPILOT_PX4, 0, 0, m.MAV_STATE_ACTIVE)
             self._stop.wait(0.2)
 
     def _rx(self):
-        m = mavutil.mavlink
+        m = mavlink2
         while not self._stop.is_set():
             msg = self.conn.recv_match(blocking=True, timeout=0.1)
             if msg is None or msg.get_type() != "COMMAND_LONG":

@@ -1,5 +1,7 @@
 """The controller against in-memory fakes: signs, limits, holds, skips, rate mode."""
 
+import dataclasses
+import json
 import math
 
 import numpy as np
@@ -10,8 +12,9 @@ from uav_tracker.controller import Controller, ControllerConfig
 from uav_tracker.errors import ConfigError, FrameError, ModelError
 from uav_tracker.geometry import FieldOfView
 from uav_tracker.link.base import LinkState
+from uav_tracker.recording import StepOutcome
 from uav_tracker.steering import OracleSteering, StaticSteering
-from uav_tracker.types import AngleLimits, Displacement, Frame, GimbalAttitude
+from uav_tracker.types import AngleCommand, AngleLimits, Displacement, Frame, GimbalAttitude, RateCommand
 
 FOV = FieldOfView(h_deg=60.0, v_deg=40.0)
 
@@ -158,3 +161,93 @@ def test_latencies_recorded_per_stage():
 def test_config_validation(kw):
     with pytest.raises(ConfigError):
         ControllerConfig(**kw)
+
+
+def test_each_step_records_its_outcome_and_what_the_link_sent():
+    outputs = [Displacement(0.5, 0.0), ModelError("NaN output"), FrameError("bad"), Displacement(0.0, 0.0)]
+    steering = ScriptedSteering(outputs)
+    link = FakeGimbalLink(msg_id=287)
+    ctl, _ = make(steering, link=link, wma_k=1)
+    steered, held, skipped = (ctl.step(bgr_frame(i)) for i in range(3))
+    link.set_state(LinkState.LOST)
+    refused = ctl.step(bgr_frame(3))
+    assert [r.outcome for r in (steered, held, skipped, refused)] == [
+        StepOutcome.STEERED,
+        StepOutcome.HELD,
+        StepOutcome.SKIPPED,
+        StepOutcome.NOT_SENT,
+    ]
+    assert steered.command_msg_id == held.command_msg_id == skipped.command_msg_id == 287
+    assert steered.commanded_yaw_deg == pytest.approx(15.0) and steered.commanded_yaw_rate_deg_s is None
+    assert held.commanded_yaw_deg == skipped.commanded_yaw_deg == pytest.approx(15.0)  # the hold re-sent it
+    assert refused.command_msg_id is None and refused.commanded_yaw_deg is None
+    assert refused.commanded_yaw_rate_deg_s is None
+    assert (ctl.stats.holds, ctl.stats.frames_skipped, ctl.stats.not_sent, ctl.stats.setpoints_sent) == (1, 1, 1, 3)
+
+
+def test_rate_mode_records_rates_and_no_angles():
+    ctl, _ = make(ScriptedSteering([Displacement(0.1, -0.1)]), wma_k=1, mode="rate", max_rate_deg_s=1000.0)
+    rec = ctl.step(bgr_frame(0))  # first frame: dt = the nominal frame period
+    assert rec.commanded_pitch_deg is None and rec.commanded_yaw_deg is None
+    assert rec.commanded_yaw_rate_deg_s == pytest.approx(0.1 * 30 / (1 / 30))
+    assert rec.commanded_pitch_rate_deg_s == pytest.approx(0.1 * 20 / (1 / 30))
+
+
+def test_rate_mode_hold_sends_zero_rates_towards_the_current_attitude():
+    # over a link with rates the sent command carries no angle: the hold target is where the gimbal is
+    link = FakeGimbalLink()
+    ctl, _ = make(ScriptedSteering([Displacement(0.5, 0.0), ModelError("NaN")]), link=link, wma_k=1, mode="rate")
+    ctl.step(bgr_frame(0))
+    link.set_attitude(GimbalAttitude(pitch_deg=1.0, yaw_deg=4.0, time_boot_ms=500))  # not there yet
+    ctl.step(bgr_frame(1))
+    assert link.requested[-1] == RateCommand(0.0, 0.0, target=AngleCommand(pitch_deg=1.0, yaw_deg=4.0))
+
+
+def test_rate_mode_hold_over_an_angles_only_link_targets_the_last_angle_sent():
+    # a protocol without rates sends the rate's target angle: that angle is what a hold keeps
+    link = FakeGimbalLink(rates=False)
+    ctl, _ = make(ScriptedSteering([Displacement(0.5, 0.0), ModelError("NaN")]), link=link, wma_k=1, mode="rate")
+    first = ctl.step(bgr_frame(0))
+    assert first.commanded_yaw_deg == pytest.approx(15.0) and first.commanded_yaw_rate_deg_s is None
+    link.set_attitude(GimbalAttitude(pitch_deg=1.0, yaw_deg=4.0, time_boot_ms=500))
+    held = ctl.step(bgr_frame(1))
+    assert link.requested[-1] == RateCommand(0.0, 0.0, target=AngleCommand(pitch_deg=0.0, yaw_deg=15.0))
+    assert held.commanded_yaw_deg == pytest.approx(15.0)
+
+
+def test_angle_mode_hold_targets_the_last_angle_sent_not_the_attitude():
+    link = FakeGimbalLink()
+    ctl, _ = make(ScriptedSteering([Displacement(0.5, 0.0), ModelError("NaN")]), link=link, wma_k=1)
+    ctl.step(bgr_frame(0))
+    link.set_attitude(GimbalAttitude(pitch_deg=1.0, yaw_deg=4.0, time_boot_ms=500))
+    ctl.step(bgr_frame(1))
+    assert link.requested[-1] == AngleCommand(pitch_deg=0.0, yaw_deg=15.0)
+
+
+def test_nothing_is_sent_before_anything_is_known_about_the_gimbal():
+    link = FakeGimbalLink()
+    link.set_attitude(None)  # no attitude report yet
+    ctl, _ = make(ScriptedSteering([Displacement(0.5, 0.0)]), link=link)
+    rec = ctl.step(bgr_frame(0))
+    assert rec.outcome is StepOutcome.NOT_SENT and link.requested == [] and ctl.stats.not_sent == 1
+
+
+def test_run_info_holds_the_whole_control_law():
+    link = FakeGimbalLink(limits=AngleLimits(pitch_min_deg=-80, pitch_max_deg=20, yaw_min_deg=-170, yaw_max_deg=170))
+    ctl, _ = make(StaticSteering(), link=link, gain=0.7, dead_band=0.05, wma_k=4, mode="rate", max_rate_deg_s=60.0)
+    info = ctl.run_info()
+    assert set(info["controller"]) == {f.name for f in dataclasses.fields(ControllerConfig)}
+    assert info["controller"]["fov"] == {"h_deg": 60.0, "v_deg": 40.0}
+    assert {k: info["controller"][k] for k in ("gain", "dead_band", "wma_k", "mode", "max_rate_deg_s")} == {
+        "gain": 0.7,
+        "dead_band": 0.05,
+        "wma_k": 4,
+        "mode": "rate",
+        "max_rate_deg_s": 60.0,
+    }
+    assert info["steering"] == {"method": "static"}
+    assert info["link"] == {
+        "protocol": "fake",
+        "limits": {"pitch_min_deg": -80, "pitch_max_deg": 20, "yaw_min_deg": -170, "yaw_max_deg": 170},
+    }
+    json.dumps(info)  # a flight log can store it as it is

@@ -1,6 +1,5 @@
 """Failsafes over real sockets: link loss and recovery, control takeover, refusal, signing, SIGINT."""
 
-import os
 import signal
 import subprocess
 import sys
@@ -10,15 +9,15 @@ import cv2
 import numpy as np
 import pytest
 from ctl_sitl import EventRecorder, RefusingPx4, UdpRelay, WalkerScene, free_port
-
-os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil
+from pymavlink.dialects.v20 import all as mavlink2
 
+from sitl.mav import speak_mavlink2
 from sitl.vehicle import SitlConfig, SitlVehicle
 from uav_tracker.errors import GimbalRefusedError, LinkError
 from uav_tracker.link.base import LinkState
 from uav_tracker.link.mavlink import MavlinkGimbalLink, MavlinkLinkConfig
-from uav_tracker.types import MotionCommand
+from uav_tracker.types import AngleCommand
 
 OWN = (1, 191)
 
@@ -50,20 +49,20 @@ def test_heartbeat_loss_stops_commanding_and_recovers(flavour):
     try:
         link.connect(timeout_s=20)
         assert link.state is LinkState.READY
-        assert link.send(MotionCommand(pitch_deg=-5.0, yaw_deg=5.0)) is not None
+        assert link.send(AngleCommand(pitch_deg=-5.0, yaw_deg=5.0)) is not None
         assert wait_until(lambda: abs(sitl.attitude.yaw_deg - 5.0) < 0.1)
 
         relay.cut.set()  # the radio link drops
         assert link.wait_state(LinkState.LOST, timeout_s=10) is LinkState.LOST
         sent_before = link.stats.setpoints_sent
-        assert link.send(MotionCommand(pitch_deg=0.0, yaw_deg=-10.0)) is None  # no commands while lost
+        assert link.send(AngleCommand(pitch_deg=0.0, yaw_deg=-10.0)) is None  # no commands while lost
         assert link.stats.setpoints_sent == sent_before
         assert any("no autopilot HEARTBEAT" in m for m in rec.messages())
 
         relay.cut.clear()
         assert link.wait_state(LinkState.READY, timeout_s=15) is LinkState.READY
         assert wait_until(lambda: sitl.manager.primary == OWN)
-        assert link.send(MotionCommand(pitch_deg=0.0, yaw_deg=-10.0)) is not None
+        assert link.send(AngleCommand(pitch_deg=0.0, yaw_deg=-10.0)) is not None
         assert wait_until(lambda: abs(sitl.attitude.yaw_deg + 10.0) < 0.1)
         assert link.stats.links_lost == 1
     finally:
@@ -84,10 +83,11 @@ def test_another_system_taking_control_makes_us_yield_then_reclaim():
         gcs = mavutil.mavlink_connection(
             f"udpout:127.0.0.1:{sitl.mavlink_port}", source_system=255, source_component=190
         )
-        m = mavutil.mavlink
+        speak_mavlink2(gcs)
+        m = mavlink2
         gcs.mav.command_long_send(1, 1, m.MAV_CMD_DO_GIMBAL_MANAGER_CONFIGURE, 0, 255, 190, -1, -1, 0, 0, 0)
         assert link.wait_state(LinkState.NO_CONTROL, timeout_s=10) is LinkState.NO_CONTROL
-        assert link.send(MotionCommand(pitch_deg=0.0, yaw_deg=3.0)) is None  # we yield
+        assert link.send(AngleCommand(pitch_deg=0.0, yaw_deg=3.0)) is None  # we yield
         assert any("255/190 took primary gimbal control" in msg for msg in rec.messages())
         assert link.stats.control_lost == 1
 
@@ -132,13 +132,13 @@ def test_refusal_in_auto_mode_falls_back_to_legacy():
     port = free_port()
     rec = EventRecorder()
     link = MavlinkGimbalLink(MavlinkLinkConfig(url=f"udpin:127.0.0.1:{port}", protocol="auto"), rec)
-    fake = RefusingPx4(port, result=mavutil.mavlink.MAV_RESULT_FAILED)
+    fake = RefusingPx4(port, result=mavlink2.MAV_RESULT_FAILED)
     try:
         link.connect(timeout_s=20)
         assert link.protocol == "legacy" and link.state is LinkState.READY
         assert any("falling back to legacy" in m for m in rec.messages())
-        sent = link.send(MotionCommand(pitch_deg=-10.0, yaw_deg=20.0))
-        assert sent is not None and sent.extra["msg_id"] == 205.0
+        sent = link.send(AngleCommand(pitch_deg=-10.0, yaw_deg=20.0))
+        assert sent is not None and sent.msg_id == 205 and sent.angles == AngleCommand(pitch_deg=-10.0, yaw_deg=20.0)
         assert wait_until(lambda: fake.mount_controls >= 1)
         assert link.limits().yaw_max_deg == pytest.approx(np.degrees(3.0))  # from GIMBAL_MANAGER_INFORMATION
     finally:
@@ -162,7 +162,7 @@ def test_signing_key_signs_and_rejects_unsigned_autopilots(tmp_path):
     link = MavlinkGimbalLink(
         MavlinkLinkConfig(url=f"udpin:127.0.0.1:{port}", signing_key_path=str(key_file), protocol="v2"), rec
     )
-    fake = RefusingPx4(port, result=mavutil.mavlink.MAV_RESULT_ACCEPTED, signing_key=key)
+    fake = RefusingPx4(port, result=mavlink2.MAV_RESULT_ACCEPTED, signing_key=key)
     try:
         link.connect(timeout_s=20)
         assert link.state is LinkState.READY
@@ -226,7 +226,7 @@ def test_sigint_to_run_releases_control_and_exits_0(tmp_path, signum):
 def test_unacknowledged_commands_are_retried_with_rising_confirmation():
     port = free_port()
     link = MavlinkGimbalLink(MavlinkLinkConfig(url=f"udpin:127.0.0.1:{port}", protocol="v2", command_timeout_s=0.3))
-    fake = RefusingPx4(port, result=mavutil.mavlink.MAV_RESULT_ACCEPTED, ignore_first_configures=2)
+    fake = RefusingPx4(port, result=mavlink2.MAV_RESULT_ACCEPTED, ignore_first_configures=2)
     try:
         link.connect(timeout_s=20)
         assert link.state is LinkState.READY and link.protocol == "v2-282"

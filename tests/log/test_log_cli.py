@@ -230,9 +230,17 @@ def test_fixture_from_a_real_sitl_run_reads_back_whole(tmp_path: Path, capsys) -
     t0 = min(m.log_time_ns for msgs in data.values() for m in msgs)
     t1 = max(m.log_time_ns for msgs in data.values() for m in msgs)
     assert 0 < (t1 - t0) / 1e9 < 600
+    import dataclasses
+
+    from uav_tracker.recording import StepRecord
+
+    assert set(data["/controller/step"][0].decode()) == {f.name for f in dataclasses.fields(StepRecord)}, (
+        "the fixture's /controller/step keys are not StepRecord's fields: regenerate it with "
+        "tests/fixtures/make_flight_log.py")
     assert main(["log", "info", str(FIXTURE), "--json"]) == 0
     info = json.loads(capsys.readouterr().out)
     assert info["frames"]["frames_missing"] == 0 and info["link"]["loss_periods"] == []
+    assert sum(info["controller"]["outcomes"].values()) == 60
     assert all(a["result"] == "ACCEPTED" for a in info["commands"]["acks"])
     assert main(["log", "metrics", str(FIXTURE), "--json"]) == 0
     m = json.loads(capsys.readouterr().out)

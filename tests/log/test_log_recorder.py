@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import time
@@ -14,8 +15,8 @@ from log_fakes import FOV_H, FOV_V, H, W, frame, record_flight, scripted_flight
 from mcap.reader import make_reader
 
 from uav_tracker.errors import ConfigError
+from uav_tracker.geometry.rotations import Quaternion, euler_deg_from_quaternion
 from uav_tracker.log import open_recorder
-from uav_tracker.log.export import _euler_from_quaternion
 from uav_tracker.log.reader import LogReader
 from uav_tracker.log.recorder import McapRecorder, RecorderConfig
 from uav_tracker.recording import StepRecord
@@ -107,11 +108,15 @@ def test_jpeg_frames_decode_back_to_the_source_frames(flight) -> None:
 def test_json_channels_hold_the_recorded_values(flight) -> None:
     data = LogReader(flight.path).read_all()
     steps = [m.decode() for m in data["/controller/step"]]
+    assert len(steps) == len(flight.steps)
     for s, rec in zip(steps, flight.steps):
+        # The keys Foxglove plots by (/controller/step.smoothed_y) are the StepRecord's field names.
+        assert set(s) == {f.name for f in dataclasses.fields(StepRecord)}
         assert s["frame_index"] == rec.frame_index
-        assert s["raw_x"] == pytest.approx(rec.raw_x) and s["wma_y"] == pytest.approx(rec.smoothed_y)
+        assert s["raw_x"] == pytest.approx(rec.raw_x) and s["smoothed_y"] == pytest.approx(rec.smoothed_y)
         assert s["commanded_yaw_deg"] == pytest.approx(rec.commanded_yaw_deg)
-        assert s["latency_ms"] == dict(rec.latency_ms)
+        assert s["latency_ms"] == dict(rec.latency_ms) and s["outcome"] == "steered"
+        assert StepRecord.from_json(s) == rec
     info = data["/run/info"][0].decode()
     assert info["config"] == {"wma_k": 3, "gain": 1.0} and info["model_hash"] == "abc123"
     assert info["software_version"] and info["recorder"]["jpeg_quality"] == 90
@@ -141,7 +146,8 @@ def test_calibration_and_gimbal_transform_follow_the_configured_geometry(flight)
     for m, step in zip(data["/gimbal/attitude"][5:10], flight.steps[5:10]):
         tf = m.decode()
         assert tf["parent_frame_id"] == "vehicle" and tf["child_frame_id"] == "gimbal"
-        _, pitch, yaw = _euler_from_quaternion(tf["rotation"])
+        q = tf["rotation"]
+        _, pitch, yaw = euler_deg_from_quaternion(Quaternion.from_xyzw([q["x"], q["y"], q["z"], q["w"]]))
         assert pitch == pytest.approx(step.reported_pitch_deg, abs=1e-6)
         assert yaw == pytest.approx(step.reported_yaw_deg, abs=1e-6)
     ann = data["/camera/annotations"][10].decode()

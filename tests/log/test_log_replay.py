@@ -125,3 +125,34 @@ def test_every_nth_frame_logs_pair_frames_with_their_steps(models, tmp_path: Pat
     assert r.raw_diff["max_x"] < 0.05
     assert r.wma_diff["max_x"] < 0.05  # the WMA history is filled with the recorded raw outputs
     assert any("fill the WMA history" in n for n in r.notes)
+
+
+def test_held_steps_are_not_compared_and_keep_the_wma_history_aligned(models, tmp_path: Path) -> None:
+    """A step the flight held (no model output, NaN) neither feeds the replayed WMA nor counts as a difference."""
+    import math
+
+    from log_fakes import scripted_flight
+
+    from uav_tracker.model.predictor import load_predictor
+    from uav_tracker.recording import StepOutcome, StepRecord
+    from uav_tracker.smoothing import WeightedMovingAverage
+
+    pred = load_predictor(models[0])
+    fl = scripted_flight(tmp_path / "held.mcap", n_frames=20, steps=False, sitl=False, jpeg_quality=95,
+                         heartbeat_gap=None)
+    wma = WeightedMovingAverage(k=3)
+    for i, img in sorted(fl.frames.items()):
+        t = fl.frame_times[i] + 5_000_000
+        if i in (6, 7):
+            fl.recorder.record_step(t, StepRecord(i, math.nan, math.nan, math.nan, math.nan, 1.0, 2.0, 0.0, 0.0,
+                                                  outcome=StepOutcome.HELD))
+            continue
+        raw = pred.predict(img)
+        smooth = wma.apply(raw)
+        fl.recorder.record_step(t, StepRecord(i, raw.x, raw.y, smooth.x, smooth.y, 1.0, 2.0, 0.0, 0.0))
+    fl.recorder.close()
+    r = replay_log(ReplayLogConfig(path=fl.path, model_path=models[0]))
+    assert r.frames_compared == 18
+    assert math.isfinite(r.raw_diff["mean_x"]) and r.raw_diff["max_x"] < 0.05
+    assert r.wma_diff["max_x"] < 0.05 and r.wma_diff["max_y"] < 0.05
+    assert any("2 recorded steps had no model output" in n for n in r.notes)

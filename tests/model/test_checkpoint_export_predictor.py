@@ -9,7 +9,10 @@ import pytest
 
 from uav_tracker.errors import FrameError, ModelError
 from uav_tracker.model.checkpoint import load_checkpoint
-from uav_tracker.model.predictor import OnnxPredictor, TorchPredictor, load_predictor
+from uav_tracker.model.predictor import OnnxPredictor, TorchPredictor, file_hash, load_predictor
+from uav_tracker.model.preprocess import preprocess
+from uav_tracker.steering import C3NetSteering
+from uav_tracker.types import Displacement, Frame
 
 
 def test_checkpoint_rebuilds_network_without_training_code(tiny_checkpoint: Path):
@@ -147,3 +150,41 @@ def test_export_cli_writes_onnx_and_reports_parity(tiny_checkpoint: Path, tmp_pa
     assert main(["export", str(tiny_checkpoint), "--out", str(out), "--json"]) == 0
     assert out.is_file()
     assert '"ok": true' in capsys.readouterr().out
+
+
+def test_predict_timed_gives_the_same_displacement_and_both_stages(tiny_onnx: Path):
+    p = load_predictor(tiny_onnx)
+    image = np.random.default_rng(3).integers(0, 256, (480, 640, 3), dtype=np.uint8)
+    d, stages_ms = p.predict_timed(image)
+    assert d == p.predict(image)
+    assert set(stages_ms) == {"resize", "infer"} and all(v >= 0 for v in stages_ms.values())
+    np.testing.assert_array_equal(p.forward(preprocess(image)), p.predict_batch([image]))
+
+
+def test_nan_output_is_a_model_error_in_every_public_call(tmp_path: Path):
+    p = load_predictor(_nan_model(tmp_path / "nan.onnx"))
+    image = np.zeros((240, 320, 3), np.uint8)
+    for call in (p.predict, p.predict_timed, lambda im: p.forward(preprocess(im))):
+        with pytest.raises(ModelError, match="non-finite"):
+            call(image)
+
+
+def test_c3net_steering_reports_the_model_stages(tiny_onnx: Path):
+    steering = C3NetSteering(load_predictor(tiny_onnx))
+    frame = Frame(image=np.full((240, 320, 3), 90, np.uint8), t_ns=0)
+    assert steering.predict(frame) == steering.predictor.predict(frame.image)
+    assert set(steering.last_latency_ms) == {"resize", "infer"}
+    info = steering.run_info()
+    assert info["method"] == "c3net" and info["model_hash"] == file_hash(tiny_onnx)
+    assert info["model_path"] == str(tiny_onnx) and "onnx" in info["backend"]
+
+
+def test_c3net_steering_times_any_other_model_as_a_whole():
+    class HalfRight:
+        def predict(self, image_bgr):
+            return Displacement(0.5, 0.0)
+
+    steering = C3NetSteering(HalfRight())
+    assert steering.predict(Frame(image=np.zeros((4, 4, 3), np.uint8), t_ns=0)) == Displacement(0.5, 0.0)
+    assert set(steering.last_latency_ms) == {"infer"}
+    assert steering.run_info()["backend"] == "HalfRight"

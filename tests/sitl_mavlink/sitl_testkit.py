@@ -17,8 +17,8 @@ import cv2
 import numpy as np
 from pymavlink import mavutil
 
-from sitl.manager import euler_deg_from_quaternion
 from sitl.scene import Box, Scene, Target
+from uav_tracker.geometry.rotations import euler_deg_from_quaternion
 
 
 class TexturedScene(Scene):

@@ -7,6 +7,9 @@ import math
 import pytest
 from sitl_testkit import near
 
+from sitl.messages import DropReason
+from uav_tracker.geometry.rotations import euler_deg_from_quaternion, quaternion_from_euler_deg
+
 NAN = float("nan")
 ACCEPTED, DENIED, UNSUPPORTED, FAILED = 0, 2, 3, 4
 YAW_LOCK = 16
@@ -72,7 +75,7 @@ def test_unknown_command_is_unsupported_and_other_targets_ignored(sitl_factory, 
     assert client.command_long(31999).result == UNSUPPORTED
     acks = [m for m in client.messages[start:] if m.get_type() == "COMMAND_ACK" and m.command == 1000]
     assert acks == []
-    assert sum(v for k, v in sitl.dropped().items() if "another target" in k) >= 2
+    assert sitl.dropped()[DropReason.OTHER_TARGET.value] >= 2
 
 
 def test_ardupilot_287_angles_and_the_zero_rate_quirk(sitl_factory):
@@ -83,7 +86,7 @@ def test_ardupilot_287_angles_and_the_zero_rate_quirk(sitl_factory):
     client.mav.gimbal_manager_set_pitchyaw_send(1, 1, 0, 0, math.radians(5), math.radians(-5), 0.0, 0.0)
     assert client.command_long(31999).result == UNSUPPORTED  # round trip: the 287 was handled
     assert near(sitl.attitude.pitch_deg, -10) and near(sitl.attitude.yaw_deg, 12)
-    assert sitl.dropped().get("287 with both angles and rates (ardupilot ignores it; send NaN rates)") == 1
+    assert sitl.dropped().get(DropReason.ANGLE_AND_RATE.value) == 1
     # A valid one still works.
     start = client.mark()
     client.mav.gimbal_manager_set_pitchyaw_send(1, 1, 0, 0, math.radians(-3), math.radians(4), NAN, NAN)
@@ -115,18 +118,14 @@ def test_ardupilot_rates_need_both_and_stop_after_3_s(sitl_factory):
         lambda m: m.get_type() == "GIMBAL_DEVICE_ATTITUDE_STATUS" and m.time_boot_ms > t_cmd_ms + 4000,
         timeout_s=15,
     )
-    from sitl.manager import euler_deg_from_quaternion
-
     _, pitch, _ = euler_deg_from_quaternion(late.q)
     assert 10.0 < pitch <= 12.5
 
 
 @pytest.mark.parametrize("flavour", ["ardupilot", "px4"])
 def test_282_set_attitude(sitl_factory, flavour):
-    from sitl.manager import quaternion_from_euler_deg
-
     sitl, client = sitl_factory(flavour=flavour)
-    q = list(quaternion_from_euler_deg(0, -7, 9))
+    q = list(quaternion_from_euler_deg(0, -7, 9).wxyz())
     if flavour == "px4":
         # Not primary yet: PX4 silently drops 282.
         client.mav.gimbal_manager_set_attitude_send(1, 1, 8, 0, q, NAN, NAN, NAN)
@@ -137,7 +136,7 @@ def test_282_set_attitude(sitl_factory, flavour):
     client.wait_attitude(lambda p, y: near(p, -7) and near(y, 9))
     if flavour == "ardupilot":
         # q and rates both given: ignored by ArduPilot.
-        q2 = list(quaternion_from_euler_deg(0, 3, 3))
+        q2 = list(quaternion_from_euler_deg(0, 3, 3).wxyz())
         client.mav.gimbal_manager_set_attitude_send(1, 1, 12, 0, q2, 0.0, 0.0, 0.0)
         assert client.command_long(31999).result == UNSUPPORTED
         assert near(sitl.attitude.pitch_deg, -7)
@@ -253,4 +252,4 @@ def test_px4_ignores_287(sitl_factory):
     client.mav.gimbal_manager_set_pitchyaw_send(1, 1, 0, 0, math.radians(-10), math.radians(10), NAN, NAN)
     assert client.command_long(31999).result == UNSUPPORTED
     assert near(sitl.attitude.pitch_deg, 0.0) and near(sitl.attitude.yaw_deg, 0.0)
-    assert sitl.dropped().get("287 not handled by px4") == 1
+    assert sitl.dropped().get(DropReason.NOT_HANDLED.value) == 1

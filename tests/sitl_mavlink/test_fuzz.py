@@ -8,7 +8,8 @@ import random
 import pytest
 from sitl_testkit import near
 
-from sitl.manager import euler_deg_from_quaternion
+from sitl.messages import DropReason
+from uav_tracker.geometry.rotations import euler_deg_from_quaternion
 
 NAN, INF = float("nan"), float("inf")
 UNSUPPORTED = 3
@@ -79,7 +80,7 @@ def test_sitl_survives_hostile_input_and_keeps_answering(sitl_factory, flavour):
     assert all(t.is_alive() for t in sitl._threads)
     assert sitl.link_stats.parse_errors > 0
     dropped = sitl.dropped()
-    assert sum(v for k, v in dropped.items() if "another target" in k) >= 6
+    assert dropped[DropReason.OTHER_TARGET.value] >= 6
     # The attitude was never NaN, here and on the wire.
     assert math.isfinite(sitl.attitude.pitch_deg) and math.isfinite(sitl.attitude.yaw_deg)
     for m in client.messages:

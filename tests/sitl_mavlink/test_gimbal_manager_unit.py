@@ -7,15 +7,10 @@ import math
 import pytest
 
 from sitl.gimbal import AngleSetpoint, GimbalModel, GimbalParams, RateSetpoint
-from sitl.manager import (
-    AttitudeSample,
-    GimbalManager,
-    Incoming,
-    ManagerConfig,
-    euler_deg_from_quaternion,
-    quaternion_from_euler_deg,
-)
+from sitl.manager import GimbalManager, ManagerConfig
+from sitl.messages import AttitudeSample, DropReason, Incoming
 from uav_tracker.errors import ConfigError
+from uav_tracker.geometry.rotations import euler_deg_from_quaternion
 from uav_tracker.types import AngleLimits
 
 LIM = AngleLimits(pitch_min_deg=-30, pitch_max_deg=20, yaw_min_deg=-40, yaw_max_deg=40)
@@ -79,14 +74,17 @@ def test_params_validated():
         GimbalModel(mode="fast", limits=LIM)  # type: ignore[arg-type]
 
 
-def test_quaternion_round_trip():
+@pytest.mark.parametrize("flavour", ["ardupilot", "px4"])
+def test_285_quaternion_round_trip(flavour):
+    m = _mgr(flavour)
     for pitch, yaw in ((0, 0), (-23.4, 29.9), (10, -170), (-89, 5)):
-        _, p, y = euler_deg_from_quaternion(quaternion_from_euler_deg(0, pitch, yaw))
-        assert (p, y) == pytest.approx((pitch, yaw), abs=1e-6)
+        q = m.attitude_status(AttitudeSample(pitch, yaw), 0).fields["q"]
+        roll, p, y = euler_deg_from_quaternion(q)
+        assert (roll, p, y) == pytest.approx((0.0, pitch, yaw), abs=1e-6)
 
 
 def _mgr(flavour: str) -> GimbalManager:
-    return GimbalManager(ManagerConfig(flavour=flavour, limits=LIM))  # type: ignore[arg-type]
+    return GimbalManager(ManagerConfig(flavour=flavour, limits=LIM))
 
 
 def _long(cmd: int, *p: float, src=(245, 190), tc: int = 1) -> Incoming:
@@ -118,13 +116,14 @@ def test_ardupilot_287_rules():
     r = m.handle(_287(math.radians(-10), math.radians(5), NAN, NAN), 0, ATT)
     assert r.setpoint == AngleSetpoint(pytest.approx(-10), pytest.approx(5)) and r.answered
     r = m.handle(_287(math.radians(-10), math.radians(5), 0.0, 0.0), 0, ATT)
-    assert r.setpoint is None and r.answered and "ignores" in r.dropped
+    assert r.setpoint is None and r.answered and r.dropped is DropReason.ANGLE_AND_RATE
     r = m.handle(_287(NAN, NAN, 0.1, 0.2), 0, ATT)
     assert isinstance(r.setpoint, RateSetpoint)
     r = m.handle(_287(NAN, NAN, NAN, NAN, flags=16), 0, ATT)
     assert r.setpoint is None and m.yaw_lock
     r = m.handle(_287(0.1, 0.1, NAN, NAN, dev=5), 0, ATT)
-    assert r.setpoint is None and "gimbal_device_id" in r.dropped
+    assert r.setpoint is None and r.dropped is DropReason.UNKNOWN_DEVICE
+    assert m.dropped == {DropReason.ANGLE_AND_RATE: 1, DropReason.UNKNOWN_DEVICE: 1}
 
 
 def test_px4_gating_and_acks():
@@ -138,7 +137,7 @@ def test_px4_gating_and_acks():
     r = m.handle(_long(1000, NAN, NAN, 0.1, 0.0), 0, ATT)  # PX4 quirk: rad/s, not deg/s
     assert r.setpoint == RateSetpoint(pytest.approx(math.degrees(0.1)), 0.0)
     r = m.handle(_287(0.1, 0.1, NAN, NAN), 0, ATT)
-    assert r.setpoint is None
+    assert r.setpoint is None and r.dropped is DropReason.NOT_HANDLED
     # Other component of ours is not the manager: the device NACKs unknown commands.
     r = m.handle(_long(1000, 1, 1, src=(245, 190), tc=154), 0, ATT)
     assert r.replies[0].src_component == 154 and r.replies[0].fields["result"] == 3
@@ -147,7 +146,7 @@ def test_px4_gating_and_acks():
 def test_malformed_fields_are_dropped_not_raised():
     m = _mgr("ardupilot")
     r = m.handle(Incoming("COMMAND_LONG", 1, 2, {"target_system": 1, "target_component": 1}), 0, ATT)
-    assert r.dropped and r.replies == []
+    assert r.dropped is DropReason.MALFORMED and "COMMAND_LONG" in r.detail and r.replies == []
     r = m.handle(_long(512, NAN), 0, ATT)
     assert r.replies[0].fields["result"] == 4
     r = m.handle(_long(205, INF, 0, 0, 0, 0, 0, 2), 0, ATT)

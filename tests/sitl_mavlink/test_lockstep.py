@@ -7,9 +7,9 @@ import math
 import pytest
 from sitl_testkit import MavClient, TexturedScene, free_udp_port
 
-from sitl.manager import euler_deg_from_quaternion, quaternion_from_euler_deg
 from sitl.vehicle import SitlConfig, SitlVehicle
 from uav_tracker.errors import ConfigError, SourceError
+from uav_tracker.geometry.rotations import euler_deg_from_quaternion, quaternion_from_euler_deg
 
 NAN = float("nan")
 
@@ -55,7 +55,7 @@ def oracle_run(
             cmd_pitch = pitch - label.y * fov.v_deg / 2.0
             cmd_yaw = yaw + label.x * fov.h_deg / 2.0
             if flavour == "px4":
-                q = list(quaternion_from_euler_deg(0.0, cmd_pitch, cmd_yaw))
+                q = list(quaternion_from_euler_deg(0.0, cmd_pitch, cmd_yaw).wxyz())
                 client.mav.gimbal_manager_set_attitude_send(1, 1, 12, 0, q, NAN, NAN, NAN)
             else:
                 client.mav.gimbal_manager_set_pitchyaw_send(

@@ -12,9 +12,9 @@ from pymavlink import mavutil
 from sitl_testkit import TexturedScene, free_udp_port, near
 
 from sitl.gimbal import GimbalParams
-from sitl.manager import euler_deg_from_quaternion
 from sitl.vehicle import SitlConfig, SitlVehicle
 from uav_tracker.cli import main as cli_main
+from uav_tracker.geometry.rotations import euler_deg_from_quaternion
 
 NAN = float("nan")
 

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from sitl.flavours import FLAVOUR_NAMES
 from sitl.scene import Scene, Target
 from uav_tracker.sources.base import FrameSource, SourceStats
 from uav_tracker.steering import SteeringMethod
@@ -103,20 +104,22 @@ def _sitl_child(port: int, flavour: str, stop: Any) -> None:
     sitl.stop()
 
 
-class _MemorySource(FrameSource):
+class MemorySource(FrameSource):
     """Frames from a list, stamped when read (the camera delivered them just now)."""
 
     def __init__(self, images: list[np.ndarray]) -> None:
         self.images = images
         self.stats = SourceStats()
         self._i = 0
+        self._open = False
 
     def open(self) -> None:
         self._i = 0
+        self._open = True
 
     @property
     def is_open(self) -> bool:
-        return True
+        return self._open
 
     def read(self, timeout_s: float = 1.0) -> Frame | None:
         img = self.images[self._i % len(self.images)]
@@ -126,7 +129,7 @@ class _MemorySource(FrameSource):
         return frame
 
     def close(self) -> None:
-        pass
+        self._open = False
 
 
 def latency_bench(scene: Scene, *, frames: int, steering: SteeringMethod, flavour: str) -> dict[str, Any]:
@@ -156,7 +159,9 @@ def latency_bench(scene: Scene, *, frames: int, steering: SteeringMethod, flavou
 
     try:
         link.connect(timeout_s=60)
-        controller = Controller(_MemorySource(images), steering, link, ControllerConfig(fov=camera.fov))
+        source = MemorySource(images)
+        source.open()
+        controller = Controller(source, steering, link, ControllerConfig(fov=camera.fov))
         controller.run(max_frames=20)  # warm-up (first inference allocates)
         samples = {s: [] for s in STAGES}
         controller.run(max_frames=frames, on_step=on_step)
@@ -186,7 +191,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--model", default=None, help="C3Net model (default: the shipped models/c3net.onnx)")
     p.add_argument("--backend", choices=("onnx", "torch"), default="onnx", help="inference backend (default onnx)")
     p.add_argument("--threads", type=int, default=1, help="inference threads (default 1)")
-    p.add_argument("--flavour", choices=("ardupilot", "px4"), default="ardupilot", help="SITL flavour")
+    p.add_argument("--flavour", choices=FLAVOUR_NAMES, default="ardupilot", help="SITL flavour")
     p.add_argument("--no-live-scene", action="store_true", help="skip the run with the scene rendered on the fly")
     p.add_argument("--json", action="store_true", help="print the numbers as JSON")
 

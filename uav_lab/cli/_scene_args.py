@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from sitl.flavours import FLAVOUR_NAMES
 from sitl.scenes import SceneSpec
 
 SCENE_HELP = """SCENE is one of:
@@ -41,7 +42,7 @@ def add_vehicle_arguments(p: argparse.ArgumentParser) -> None:
     """The simulated vehicle: autopilot flavour, gimbal model, camera FoV and initial gimbal angles."""
     p.add_argument(
         "--flavour",
-        choices=("ardupilot", "px4"),
+        choices=FLAVOUR_NAMES,
         default="ardupilot",
         help="autopilot whose gimbal semantics to simulate (default ardupilot)",
     )

@@ -8,11 +8,15 @@ import sys
 import threading
 import time
 from types import FrameType
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from uav_tracker.cli._log_args import add_log_arguments, open_log
+from uav_tracker.control import CONTROL_MODES
 from uav_tracker.errors import ConfigError
 from uav_tracker.geometry import FieldOfView, vertical_fov_deg
+
+if TYPE_CHECKING:
+    from uav_tracker.controller import ControllerConfig
 
 EPILOG = """examples:
   uav-tracker run --connect udpin:0.0.0.0:14550 --video udp://127.0.0.1:5600
@@ -27,9 +31,7 @@ def add_controller_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--model", default=None, help="C3Net model file (default: the shipped models/c3net.onnx)")
     p.add_argument("--backend", choices=("onnx", "torch"), default="onnx", help="inference backend (default onnx)")
     p.add_argument("--threads", type=int, default=1, help="inference threads (default 1)")
-    p.add_argument(
-        "--mode", choices=("angle", "rate"), default="angle", help="angle setpoints or rates (default angle)"
-    )
+    p.add_argument("--mode", choices=CONTROL_MODES, default="angle", help="angle setpoints or rates (default angle)")
     p.add_argument("--max-rate", type=float, default=90.0, help="rate mode: largest rate [deg/s] (default 90)")
     p.add_argument("--gain", type=float, default=1.0, help="gain on the smoothed displacement (default 1 = paper)")
     p.add_argument("--dead-band", type=float, default=0.0, help="ignore |displacement| below this (default 0 = off)")
@@ -44,7 +46,8 @@ def add_controller_arguments(p: argparse.ArgumentParser) -> None:
     add_log_arguments(p)
 
 
-def controller_config_from_args(args: argparse.Namespace, fov: FieldOfView) -> Any:
+def controller_config_from_args(args: argparse.Namespace, fov: FieldOfView) -> ControllerConfig:
+    """The control law the ``run`` / ``replay`` options describe (validated by the dataclass)."""
     from uav_tracker.controller import ControllerConfig
 
     return ControllerConfig(
@@ -180,7 +183,6 @@ def main(args: argparse.Namespace) -> int:
                 "command": "run",
                 "connect": args.connect,
                 "video": args.video,
-                "steering": steering.run_info(),
                 "fov_h_deg": fov.h_deg,
                 "fov_v_deg": fov.v_deg,
                 "protocol": args.protocol,
@@ -189,6 +191,7 @@ def main(args: argparse.Namespace) -> int:
         source.open()
         link.connect(timeout_s=args.connect_timeout)
         controller = Controller(source, steering, link, config, recorder)
+        recorder.record_run_info({"control_law": controller.run_info()})
         status = None if args.quiet else StatusLine(link)
         controller.run(max_frames=args.max_frames, stop_event=stop, on_step=status)
     finally:

@@ -1,4 +1,13 @@
-"""Gimbal links: how setpoints reach a gimbal (MAVLink to an autopilot or its SITL)."""
+"""Gimbal links: how setpoints reach a gimbal (MAVLink to an autopilot or its SITL).
+
+* :mod:`~uav_tracker.link.base` -- the :class:`GimbalLink` seam and :class:`LinkState`;
+* :mod:`~uav_tracker.link.checks` -- ``check_link``, the seam's conformance checker;
+* the MAVLink backend: :mod:`~uav_tracker.link.mavlink` (the link: threads, state, discovery flow),
+  :mod:`~uav_tracker.link.config` (its config), :mod:`~uav_tracker.link.wire` (pymavlink, URLs,
+  MAVLink 2, signing), :mod:`~uav_tracker.link.encoders` (one setpoint encoder per protocol),
+  :mod:`~uav_tracker.link.commands` (COMMAND_LONG and acks), :mod:`~uav_tracker.link.discovery`
+  (autopilot, manager information, protocol choice), :mod:`~uav_tracker.link.control` (primary control).
+"""
 
 from uav_tracker.link.base import GimbalLink, LinkState
 

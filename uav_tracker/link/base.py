@@ -1,11 +1,23 @@
-"""The gimbal-link seam: one small ABC with a lifecycle. SITL and hardware both sit behind it."""
+"""The gimbal-link seam: one small ABC with a lifecycle. SITL and hardware both sit behind it.
+
+The contract every link keeps (:func:`uav_tracker.link.checks.check_link` checks it):
+
+* ``state`` is DISCONNECTED before :meth:`GimbalLink.connect` and after
+  :meth:`GimbalLink.disconnect`, READY after a successful ``connect``;
+* :meth:`GimbalLink.send` sends only when READY (else None), clamps angles to :meth:`limits`,
+  refuses non-finite angles (None), and returns the :class:`~uav_tracker.types.Sent` record of
+  what actually went out: a rate command on a link without rate setpoints goes out as its
+  ``target`` angles;
+* :meth:`GimbalLink.wait_attitude` never returns an attitude older than ``newer_than_ms``;
+* ``disconnect`` is idempotent.
+"""
 
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from enum import StrEnum
 
-from uav_tracker.types import AngleLimits, GimbalAttitude, MotionCommand
+from uav_tracker.types import AngleLimits, Command, GimbalAttitude, Sent
 
 
 class LinkState(StrEnum):
@@ -19,7 +31,14 @@ class LinkState(StrEnum):
 
 
 class GimbalLink(ABC):
-    """``connect()`` -> ``attitude()``/``send()``... -> ``disconnect()``; also a context manager."""
+    """``[open()] -> connect()`` -> ``attitude()``/``send()``... -> ``disconnect()``; also a context manager."""
+
+    def open(self) -> None:  # noqa: B027 -- an optional lifecycle step: most links have nothing to do
+        """Open the transport without waiting for the peer (``connect`` opens it too); default: nothing.
+
+        A listening link (``udpin``) binds its socket here, so it is ready before the autopilot or
+        the SITL starts talking.
+        """
 
     @abstractmethod
     def connect(self, timeout_s: float = 10.0) -> None:
@@ -40,11 +59,11 @@ class GimbalLink(ABC):
 
     @abstractmethod
     def wait_attitude(self, newer_than_ms: int, timeout_s: float) -> GimbalAttitude | None:
-        """Block until an attitude with ``time_boot_ms >= newer_than_ms`` arrives (or timeout)."""
+        """Block until an attitude with ``time_boot_ms >= newer_than_ms`` arrives; None on timeout."""
 
     @abstractmethod
-    def send(self, command: MotionCommand) -> MotionCommand | None:
-        """Send a setpoint; return what was actually sent (after clamping), None when not allowed now."""
+    def send(self, command: Command) -> Sent | None:
+        """Send a setpoint; return what was actually sent (after clamping), None when not sent."""
 
     @abstractmethod
     def disconnect(self) -> None:

@@ -1,21 +1,24 @@
-"""MAVLink gimbal link: Gimbal Protocol v2 (with the legacy mount-control fallback) over pymavlink.
+"""MAVLink gimbal link: Gimbal Protocol v2 (with the legacy mount-control fallback) to an autopilot or its SITL.
 
-This is the only ``uav_tracker`` module that imports pymavlink. :class:`MavlinkGimbalLink`:
+:class:`MavlinkGimbalLink`:
 
-* opens the connection by URL (``udpin:0.0.0.0:14550``, ``udpout:HOST:PORT``, ``tcp:HOST:PORT``,
-  serial ``DEVICE[:BAUD]``), speaks MAVLink 2 (optionally signed) and heartbeats at 1 Hz as an
-  onboard computer (``MAV_TYPE_ONBOARD_CONTROLLER``, compid 191 by default);
+* opens the connection by URL (:mod:`uav_tracker.link.wire`: ``udpin:0.0.0.0:14550``,
+  ``udpout:HOST:PORT``, ``tcp:HOST:PORT``, serial ``DEVICE[:BAUD]``), speaks MAVLink 2 (optionally
+  signed) and heartbeats at 1 Hz as an onboard computer (``MAV_TYPE_ONBOARD_CONTROLLER``, compid
+  191 by default);
 * runs one **reader thread** that blocks on the socket and feeds condition variables (attitude,
   acks, awaited messages), and one **supervisor thread** paced by a monotonic timer that sends the
   heartbeat, detects heartbeat loss and re-acquires the gimbal when the autopilot returns;
 * discovers the autopilot (HEARTBEAT from compid 1) and its gimbal manager (REQUEST_MESSAGE 280
-  for the limits and the device id; SET_MESSAGE_INTERVAL for 285 and 281), then picks the
-  protocol: PX4 -> DO_GIMBAL_MANAGER_CONFIGURE (1001) then GIMBAL_MANAGER_SET_ATTITUDE (282)
-  (PX4 ignores 287); ArduPilot -> 1001 (harmless) then GIMBAL_MANAGER_SET_PITCHYAW (287);
-  ``legacy`` -> MAV_CMD_DO_MOUNT_CONTROL (205, degrees, MAV_MOUNT_MODE_MAVLINK_TARGETING);
+  for the limits and the device id; SET_MESSAGE_INTERVAL for 285 and 281), then picks the setpoint
+  encoder once (:mod:`uav_tracker.link.encoders`, :mod:`uav_tracker.link.discovery`):
+  PX4 -> DO_GIMBAL_MANAGER_CONFIGURE (1001) then GIMBAL_MANAGER_SET_ATTITUDE (282) (PX4 ignores
+  287); ArduPilot -> 1001 (harmless) then GIMBAL_MANAGER_SET_PITCHYAW (287); ``legacy`` ->
+  MAV_CMD_DO_MOUNT_CONTROL (205, degrees, MAV_MOUNT_MODE_MAVLINK_TARGETING);
 * failsafes: no heartbeat for ``heartbeat_timeout_s`` -> LOST (no commands) until it returns;
-  another system taking primary control (281) -> NO_CONTROL (yield); an ack DENIED/FAILED ->
-  :class:`GimbalRefusedError` with the reason, or (``protocol="auto"``) the legacy fallback;
+  another system taking primary control (281, :mod:`uav_tracker.link.control`) -> NO_CONTROL
+  (yield); an ack DENIED/FAILED -> :class:`GimbalRefusedError` with the reason, or
+  (``protocol="auto"``) the legacy fallback;
 * releases control (1001 with -3) on :meth:`disconnect`.
 
 Every message in and out goes to ``recorder.record_mavlink``; link events to ``record_event``.
@@ -23,114 +26,35 @@ Every message in and out goes to ``recorder.record_mavlink``; link events to ``r
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import math
 import os
 import select
 import threading
 import time
-from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any, Literal
-
-os.environ.setdefault("MAVLINK20", "1")
-
-import contextlib
-
-from pymavlink import mavutil
+from dataclasses import dataclass, replace
+from typing import Any
 
 from uav_tracker.errors import ConfigError, GimbalRefusedError, LinkError
+from uav_tracker.geometry.rotations import euler_deg_from_quaternion
+from uav_tracker.link import wire
 from uav_tracker.link.base import GimbalLink, LinkState
+from uav_tracker.link.commands import CommandChannel
+from uav_tracker.link.config import PROTOCOLS, MavlinkLinkConfig, ProtocolChoice
+from uav_tracker.link.control import ControlChange, PrimaryControl
+from uav_tracker.link.discovery import (
+    ManagerInformation,
+    autopilot_name,
+    choose_v2_encoder,
+    is_autopilot_heartbeat,
+)
+from uav_tracker.link.encoders import MountControlEncoder, SetpointEncoder, SetpointTarget
 from uav_tracker.recording import Level, NullRecorder, Recorder
-from uav_tracker.types import AngleLimits, GimbalAttitude, MotionCommand
+from uav_tracker.types import AngleLimits, Command, GimbalAttitude, Sent
 
 log = logging.getLogger(__name__)
-
-mav = mavutil.mavlink
-
-ProtocolChoice = Literal["auto", "v2", "legacy"]
-PROTOCOLS: tuple[str, ...] = ("auto", "v2", "legacy")
-
-MSG_GIMBAL_MANAGER_INFORMATION = 280
-MSG_GIMBAL_MANAGER_STATUS = 281
-MSG_GIMBAL_DEVICE_ATTITUDE_STATUS = 285
-
-_URL_PREFIXES = ("udpin:", "udpout:", "udp:", "udpbcast:", "tcp:", "tcpin:")
-_NON_AUTOPILOT_TYPES = {mav.MAV_TYPE_GCS, mav.MAV_TYPE_GIMBAL, mav.MAV_TYPE_ONBOARD_CONTROLLER}
-_RESULT_NAMES = {
-    mav.MAV_RESULT_ACCEPTED: "ACCEPTED",
-    mav.MAV_RESULT_TEMPORARILY_REJECTED: "TEMPORARILY_REJECTED",
-    mav.MAV_RESULT_DENIED: "DENIED",
-    mav.MAV_RESULT_UNSUPPORTED: "UNSUPPORTED",
-    mav.MAV_RESULT_FAILED: "FAILED",
-    mav.MAV_RESULT_IN_PROGRESS: "IN_PROGRESS",
-}
-_COMMAND_NAMES = {
-    mav.MAV_CMD_REQUEST_MESSAGE: "REQUEST_MESSAGE",
-    mav.MAV_CMD_SET_MESSAGE_INTERVAL: "SET_MESSAGE_INTERVAL",
-    mav.MAV_CMD_DO_GIMBAL_MANAGER_CONFIGURE: "DO_GIMBAL_MANAGER_CONFIGURE",
-    mav.MAV_CMD_DO_MOUNT_CONTROL: "DO_MOUNT_CONTROL",
-}
-_SETPOINT_FLAGS = (
-    mav.GIMBAL_MANAGER_FLAGS_ROLL_LOCK
-    | mav.GIMBAL_MANAGER_FLAGS_PITCH_LOCK
-    | mav.GIMBAL_MANAGER_FLAGS_YAW_IN_VEHICLE_FRAME
-)
-_NAN = float("nan")
-
-
-@dataclass(frozen=True, kw_only=True)
-class MavlinkLinkConfig:
-    """How to reach the autopilot and how to talk to its gimbal manager.
-
-    ``system_id``/``component_id`` are ours: an onboard computer shares the vehicle's sysid (1) and
-    uses MAV_COMP_ID_ONBOARD_COMPUTER (191). ``protocol``: ``auto`` picks v2 and falls back to legacy
-    mount control when the manager does not answer or refuses; ``v2`` refuses to fall back.
-    """
-
-    url: str
-    system_id: int = 1
-    component_id: int = 191
-    protocol: ProtocolChoice = "auto"
-    target_system: int | None = None
-    """Autopilot sysid to use; None = the first autopilot heard."""
-    heartbeat_interval_s: float = 1.0
-    heartbeat_timeout_s: float = 1.0
-    command_timeout_s: float = 0.5
-    retries: int = 3
-    attitude_rate_hz: float = 20.0
-    status_rate_hz: float = 5.0
-    signing_key_path: str | None = None
-    baud: int = 115200
-    default_limits: AngleLimits = field(default_factory=AngleLimits)
-    reclaim_control: bool = True
-    """Take primary control again when the manager reports nobody holds it (after we yielded)."""
-
-    def __post_init__(self) -> None:
-        if not self.url or not isinstance(self.url, str):
-            raise ConfigError(f"MAVLink URL must be a non-empty string, got {self.url!r}")
-        if self.protocol not in PROTOCOLS:
-            raise ConfigError(f"protocol must be one of {PROTOCOLS}, got {self.protocol!r}")
-        for name in ("system_id", "component_id"):
-            v = getattr(self, name)
-            if not 1 <= v <= 255:
-                raise ConfigError(f"{name} must be in 1..255, got {v}")
-        for name in (
-            "heartbeat_interval_s",
-            "heartbeat_timeout_s",
-            "command_timeout_s",
-            "attitude_rate_hz",
-            "status_rate_hz",
-        ):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ConfigError(f"{name} must be a positive number, got {v}")
-        if self.retries < 0:
-            raise ConfigError(f"retries must be >= 0, got {self.retries}")
-        if self.baud <= 0:
-            raise ConfigError(f"baud must be positive, got {self.baud}")
 
 
 @dataclass
@@ -146,71 +70,6 @@ class LinkStats:
     control_lost: int = 0
 
 
-def read_signing_key(path: str | os.PathLike[str]) -> bytes:
-    """A MAVLink2 signing key: a file of 32 raw bytes, or of 64 hex digits."""
-    p = Path(path)
-    try:
-        data = p.read_bytes()
-    except OSError as e:
-        raise ConfigError(f"{p}: cannot read the signing key: {e.strerror}") from e
-    if len(data) == 32:
-        return data
-    text = data.strip()
-    if len(text) == 64:
-        try:
-            return bytes.fromhex(text.decode("ascii"))
-        except (UnicodeDecodeError, ValueError):
-            pass
-    raise ConfigError(f"{p}: a signing key must be 32 raw bytes or 64 hex digits, got {len(data)} bytes")
-
-
-def euler_to_quaternion(roll_rad: float, pitch_rad: float, yaw_rad: float) -> tuple[float, float, float, float]:
-    """Aerospace ZYX Euler angles to a quaternion ``(w, x, y, z)`` (MAVLink order)."""
-    cr, sr = math.cos(roll_rad / 2), math.sin(roll_rad / 2)
-    cp, sp = math.cos(pitch_rad / 2), math.sin(pitch_rad / 2)
-    cy, sy = math.cos(yaw_rad / 2), math.sin(yaw_rad / 2)
-    return (
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    )
-
-
-def quaternion_to_euler(q: tuple[float, float, float, float]) -> tuple[float, float, float]:
-    """Quaternion ``(w, x, y, z)`` to aerospace ZYX Euler angles ``(roll, pitch, yaw)`` in radians."""
-    w, x, y, z = q
-    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return roll, pitch, yaw
-
-
-def open_mavlink_connection(url: str, *, system_id: int, component_id: int, baud: int = 115200) -> Any:
-    """Open a pymavlink connection for a URL; serial is ``DEVICE[:BAUD]``. Raises LinkError."""
-    try:
-        if url.startswith(_URL_PREFIXES):
-            return mavutil.mavlink_connection(url, source_system=system_id, source_component=component_id)
-        device, _, maybe_baud = url.rpartition(":")
-        if device and maybe_baud.isdigit():
-            baud = int(maybe_baud)
-        else:
-            device = url
-        return mavutil.mavserial(device, baud=baud, source_system=system_id, source_component=component_id)
-    except (OSError, ValueError) as e:
-        raise LinkError(f"{url}: cannot open the MAVLink connection: {e}") from e
-    except Exception as e:  # pyserial raises its own SerialException
-        raise LinkError(f"{url}: cannot open the MAVLink connection: {e}") from e
-
-
-class _AckSlot:
-    __slots__ = ("ack", "command")
-
-    def __init__(self, command: int) -> None:
-        self.command = command
-        self.ack: Any = None
-
-
 class MavlinkGimbalLink(GimbalLink):
     """A :class:`GimbalLink` to a MAVLink gimbal manager (autopilot, SITL or companion manager)."""
 
@@ -220,6 +79,7 @@ class MavlinkGimbalLink(GimbalLink):
         self._record = type(self.recorder) is not NullRecorder  # skip to_dict() when nobody records
         self.stats = LinkStats()
         self._conn: Any = None
+        self._builder = wire.mavlink2_protocol(system_id=config.system_id, component_id=config.component_id)
         self._cond = threading.Condition()
         self._send_lock = threading.Lock()
         self._stop = threading.Event()
@@ -227,26 +87,38 @@ class MavlinkGimbalLink(GimbalLink):
         self._threads: list[threading.Thread] = []
         self._wake_r: int | None = None
         self._wake_w: int | None = None
+        self._commands = CommandChannel(
+            builder=self._builder,
+            send_msg=self._send_msg,
+            cond=self._cond,
+            stop=self._stop,
+            timeout_s=config.command_timeout_s,
+            retries=config.retries,
+        )
+        self._control = PrimaryControl(
+            self._commands,
+            own_id=config.own_id,
+            cond=self._cond,
+            confirm_timeout_s=max(0.5, 3.0 / config.status_rate_hz),
+            reclaim=config.reclaim_control,
+            event=self._event,
+        )
         # guarded by _cond
         self._state = LinkState.DISCONNECTED
         self._attitude: GimbalAttitude | None = None
         self._last_hb_ns: int | None = None
         self._autopilot_id: tuple[int, int] | None = None  # (sysid, compid)
         self._autopilot_type: int | None = None
-        self._manager_compid = mav.MAV_COMP_ID_AUTOPILOT1
-        self._gimbal_device_id = 0
-        self._limits = config.default_limits
-        self._protocol: str | None = None  # "v2-282", "v2-287", "legacy"
-        self._ack_waiters: dict[int, list[_AckSlot]] = {}
         self._msg_count: dict[int, int] = {}
         self._last_msg: dict[int, Any] = {}
-        self._owner: tuple[int, int] | None = None
-        self._owned_confirmed = False
         self._recovery_pending = False
         self._reclaim_pending = False
-        self._statustext: deque[tuple[int, str]] = deque(maxlen=8)
         self._last_async_warn_ns = 0
         self._worker: threading.Thread | None = None
+        # set by discovery
+        self._manager = SetpointTarget(system_id=1, component_id=wire.MAV_COMP_ID_AUTOPILOT1)
+        self._limits = config.default_limits
+        self._encoder: SetpointEncoder | None = None
 
     # --- public API ---------------------------------------------------------------------
     @property
@@ -257,7 +129,12 @@ class MavlinkGimbalLink(GimbalLink):
     @property
     def protocol(self) -> str | None:
         """The setpoint path in use: ``v2-282``, ``v2-287``, ``legacy`` (None before connect)."""
-        return self._protocol
+        return self._encoder.protocol if self._encoder is not None else None
+
+    @property
+    def encoder(self) -> SetpointEncoder | None:
+        """The setpoint encoder chosen at discovery (None before connect)."""
+        return self._encoder
 
     @property
     def autopilot_type(self) -> int | None:
@@ -266,13 +143,14 @@ class MavlinkGimbalLink(GimbalLink):
 
     @property
     def gimbal_device_id(self) -> int:
-        return self._gimbal_device_id
+        """The gimbal device id GIMBAL_MANAGER_INFORMATION reported (0 before, or when it named none)."""
+        return self._manager.gimbal_device_id
 
     @property
     def primary_owner(self) -> tuple[int, int] | None:
         """``(sysid, compid)`` of the primary controller in the latest GIMBAL_MANAGER_STATUS."""
         with self._cond:
-            return self._owner
+            return self._control.owner
 
     def limits(self) -> AngleLimits:
         return self._limits
@@ -307,14 +185,14 @@ class MavlinkGimbalLink(GimbalLink):
             return
         cfg = self.config
         self._set_state(LinkState.CONNECTING, "info", f"connecting to {cfg.url}")
-        conn = open_mavlink_connection(cfg.url, system_id=cfg.system_id, component_id=cfg.component_id, baud=cfg.baud)
+        conn = wire.open_connection(cfg.url, system_id=cfg.system_id, component_id=cfg.component_id, baud=cfg.baud)
         if cfg.signing_key_path is not None:
             try:
-                key = read_signing_key(cfg.signing_key_path)
+                key = wire.read_signing_key(cfg.signing_key_path)
             except ConfigError:
                 conn.close()
                 raise
-            conn.setup_signing(key, sign_outgoing=True, allow_unsigned_callback=None)
+            wire.enable_signing(conn, key)
             self._event("info", f"MAVLink2 signing on (key {cfg.signing_key_path})")
         self._conn = conn
         self._stop.clear()
@@ -325,7 +203,7 @@ class MavlinkGimbalLink(GimbalLink):
             self._threads.append(t)
 
     def connect(self, timeout_s: float = 10.0) -> None:
-        if self._protocol is not None and self._conn is not None:
+        if self._encoder is not None and self._conn is not None:
             return
         self.open()
         try:
@@ -336,65 +214,16 @@ class MavlinkGimbalLink(GimbalLink):
             self._set_state(LinkState.DISCONNECTED, "info", f"connect to {self.config.url} failed")
             raise
 
-    def send(self, command: MotionCommand) -> MotionCommand | None:
+    def send(self, command: Command) -> Sent | None:
         if self._state is not LinkState.READY:  # one attribute read: no lock on the hot path
             return None
-        limits = self._limits
-        pitch, yaw = command.pitch_deg, command.yaw_deg
-        if math.isfinite(pitch) and math.isfinite(yaw):
-            pitch, yaw = limits.clamp(pitch, yaw)
-        rates = command.pitch_rate_deg_s is not None and command.yaw_rate_deg_s is not None
-        proto = self._protocol
-        target_sys = self._autopilot_id[0] if self._autopilot_id else 1
-        if (proto == "legacy" or not rates) and not (math.isfinite(pitch) and math.isfinite(yaw)):
+        encoder = self._encoder
+        if encoder is None:
             return None
-        if proto == "legacy":
-            msg = self._mav.command_long_encode(
-                target_sys,
-                self._manager_compid,
-                mav.MAV_CMD_DO_MOUNT_CONTROL,
-                0,
-                pitch,
-                0.0,
-                yaw,
-                0.0,
-                0.0,
-                0.0,
-                float(mav.MAV_MOUNT_MODE_MAVLINK_TARGETING),
-            )
-            sent = MotionCommand(pitch_deg=pitch, yaw_deg=yaw, extra={"msg_id": 205.0})
-        elif rates:  # v2 rate setpoint: angles NaN (ignored), both rates set
-            p_rate = math.radians(_finite_or(command.pitch_rate_deg_s, 0.0))
-            y_rate = math.radians(_finite_or(command.yaw_rate_deg_s, 0.0))
-            if proto == "v2-287":
-                msg = self._mav.gimbal_manager_set_pitchyaw_encode(
-                    target_sys, self._manager_compid, _SETPOINT_FLAGS, self._gimbal_device_id,
-                    _NAN, _NAN, p_rate, y_rate,
-                )
-            else:  # v2-282
-                msg = self._mav.gimbal_manager_set_attitude_encode(
-                    target_sys, self._manager_compid, _SETPOINT_FLAGS, self._gimbal_device_id,
-                    [_NAN, _NAN, _NAN, _NAN], 0.0, p_rate, y_rate,
-                )
-            sent = MotionCommand(
-                pitch_deg=_NAN,
-                yaw_deg=_NAN,
-                pitch_rate_deg_s=math.degrees(p_rate),
-                yaw_rate_deg_s=math.degrees(y_rate),
-                extra={"msg_id": 287.0 if proto == "v2-287" else 282.0},
-            )
-        elif proto == "v2-287":  # angle setpoint, rates NaN
-            msg = self._mav.gimbal_manager_set_pitchyaw_encode(
-                target_sys, self._manager_compid, _SETPOINT_FLAGS, self._gimbal_device_id,
-                math.radians(pitch), math.radians(yaw), _NAN, _NAN,
-            )
-            sent = MotionCommand(pitch_deg=pitch, yaw_deg=yaw, extra={"msg_id": 287.0})
-        else:  # v2-282 angle setpoint: quaternion, rates NaN
-            q = euler_to_quaternion(0.0, math.radians(pitch), math.radians(yaw))
-            msg = self._mav.gimbal_manager_set_attitude_encode(
-                target_sys, self._manager_compid, _SETPOINT_FLAGS, self._gimbal_device_id, list(q), _NAN, _NAN, _NAN
-            )
-            sent = MotionCommand(pitch_deg=pitch, yaw_deg=yaw, extra={"msg_id": 282.0})
+        encoded = encoder.encode(self._builder, command, self._limits)
+        if encoded is None:
+            return None
+        msg, sent = encoded
         self._send_msg(msg)
         self.stats.setpoints_sent += 1
         return sent
@@ -404,24 +233,16 @@ class MavlinkGimbalLink(GimbalLink):
             return
         with self._cond:
             state = self._state
-            owner = self._owner
-        if self._protocol and self._protocol.startswith("v2"):
-            if state is LinkState.READY or (state is LinkState.NO_CONTROL and owner == self._own_id):
-                self._release_control(retries=min(self.config.retries, 1))
+            owner = self._control.owner
+        if self._encoder is not None and self._encoder.needs_primary_control:
+            if state is LinkState.READY or (state is LinkState.NO_CONTROL and owner == self.config.own_id):
+                self._control.release(self._manager, retries=min(self.config.retries, 1))
             elif state is LinkState.LOST:
-                self._release_control(retries=0)
+                self._control.release(self._manager, retries=0)
         self._shutdown()
         self._set_state(LinkState.DISCONNECTED, "info", f"disconnected from {self.config.url}")
 
     # --- discovery ----------------------------------------------------------------------
-    @property
-    def _mav(self) -> Any:
-        return self._conn.mav
-
-    @property
-    def _own_id(self) -> tuple[int, int]:
-        return (self.config.system_id, self.config.component_id)
-
     def _wait_autopilot(self, timeout_s: float) -> None:
         with self._cond:
             found = self._cond.wait_for(lambda: self._autopilot_id is not None, timeout=timeout_s)
@@ -430,16 +251,15 @@ class MavlinkGimbalLink(GimbalLink):
                 " (signing is on: does the autopilot sign with the same key?)" if self.config.signing_key_path else ""
             )
             raise LinkError(f"{self.config.url}: no autopilot HEARTBEAT within {timeout_s:g} s{hint}")
-        kind = {mav.MAV_AUTOPILOT_PX4: "PX4", mav.MAV_AUTOPILOT_ARDUPILOTMEGA: "ArduPilot"}.get(
-            self._autopilot_type or -1, f"autopilot type {self._autopilot_type}"
-        )
-        self._event("info", f"found {kind} at sysid {self._autopilot_id[0]} on {self.config.url}")  # type: ignore[index]
+        sysid = self._autopilot_id[0]  # type: ignore[index]
+        self._manager = replace(self._manager, system_id=sysid)
+        self._event("info", f"found {autopilot_name(self._autopilot_type)} at sysid {sysid} on {self.config.url}")
 
     def _discover(self) -> None:
         cfg = self.config
         info = self._request_manager_information(attempts=cfg.retries + 1 if cfg.protocol != "legacy" else 1)
         if info is not None:
-            self._apply_manager_information(info)
+            self._apply_manager_information(ManagerInformation.from_message(info))
         self._set_intervals()
         if cfg.protocol == "legacy":
             self._use_legacy("protocol legacy requested")
@@ -450,71 +270,67 @@ class MavlinkGimbalLink(GimbalLink):
                 raise LinkError(msg)
             self._use_legacy(msg + "; falling back to legacy DO_MOUNT_CONTROL")
             return
-        refusal = self._take_control()
+        refusal = self._control.take(self._manager)
         if refusal is not None:
             if cfg.protocol == "v2":
                 raise GimbalRefusedError(f"{cfg.url}: gimbal manager refused DO_GIMBAL_MANAGER_CONFIGURE: {refusal}")
             self._use_legacy(f"gimbal manager refused control ({refusal}); falling back to legacy DO_MOUNT_CONTROL")
             return
-        self._protocol = "v2-282" if self._autopilot_type == mav.MAV_AUTOPILOT_PX4 else "v2-287"
-        if self._autopilot_type not in (mav.MAV_AUTOPILOT_PX4, mav.MAV_AUTOPILOT_ARDUPILOTMEGA):
-            self._protocol = "v2-282"  # both major managers accept 282
-        self._set_state(
-            LinkState.READY, "info", f"gimbal control ready: protocol {self._protocol}, limits {self._limits}"
-        )
+        self._use(choose_v2_encoder(self._autopilot_type, self._manager))
 
     def _use_legacy(self, why: str) -> None:
-        self._protocol = "legacy"
         level: Level = "info" if self.config.protocol == "legacy" else "warning"
         self._event(level, why)
-        self._set_state(LinkState.READY, "info", f"gimbal control ready: protocol legacy, limits {self._limits}")
+        self._use(MountControlEncoder(self._manager))
+
+    def _use(self, encoder: SetpointEncoder) -> None:
+        self._encoder = encoder
+        self._set_state(
+            LinkState.READY, "info", f"gimbal control ready: protocol {encoder.protocol}, limits {self._limits}"
+        )
 
     def _request_manager_information(self, attempts: int) -> Any:
         target = self._autopilot_id
         assert target is not None
+        msg_id = wire.MSG_GIMBAL_MANAGER_INFORMATION
         for attempt in range(attempts):
             with self._cond:
-                seen = self._msg_count.get(MSG_GIMBAL_MANAGER_INFORMATION, 0)
-            ack = self._command(
-                mav.MAV_CMD_REQUEST_MESSAGE,
-                (float(MSG_GIMBAL_MANAGER_INFORMATION), 0, 0, 0, 0, 0, 0),
-                target_compid=target[1],
+                seen = self._msg_count.get(msg_id, 0)
+            ack = self._commands.send(
+                wire.MAV_CMD_REQUEST_MESSAGE,
+                (float(msg_id), 0, 0, 0, 0, 0, 0),
+                target=target,
                 retries=0,
                 confirmation=attempt,
             )
             with self._cond:
                 got = self._cond.wait_for(
-                    lambda s=seen: self._msg_count.get(MSG_GIMBAL_MANAGER_INFORMATION, 0) > s,
+                    lambda s=seen: self._msg_count.get(msg_id, 0) > s,
                     timeout=self.config.command_timeout_s,
                 )
                 if got:
-                    return self._last_msg[MSG_GIMBAL_MANAGER_INFORMATION]
+                    return self._last_msg[msg_id]
             if ack is not None and ack.result in (
-                mav.MAV_RESULT_UNSUPPORTED,
-                mav.MAV_RESULT_DENIED,
-                mav.MAV_RESULT_FAILED,
+                wire.MAV_RESULT_UNSUPPORTED,
+                wire.MAV_RESULT_DENIED,
+                wire.MAV_RESULT_FAILED,
             ):
-                self._event("warning", f"REQUEST_MESSAGE(280) answered {self._ack_reason(ack)}")
+                self._event("warning", f"REQUEST_MESSAGE(280) answered {self._commands.describe(ack)}")
                 return None
         return None
 
-    def _apply_manager_information(self, info: Any) -> None:
-        self._manager_compid = info.get_srcComponent()
-        self._gimbal_device_id = int(info.gimbal_device_id)
-        vals = [info.pitch_min, info.pitch_max, info.yaw_min, info.yaw_max]
-        if all(math.isfinite(v) for v in vals) and info.pitch_min < info.pitch_max and info.yaw_min < info.yaw_max:
-            self._limits = AngleLimits(
-                pitch_min_deg=math.degrees(info.pitch_min),
-                pitch_max_deg=math.degrees(info.pitch_max),
-                yaw_min_deg=math.degrees(info.yaw_min),
-                yaw_max_deg=math.degrees(info.yaw_max),
-            )
+    def _apply_manager_information(self, info: ManagerInformation) -> None:
+        self._manager = replace(self._manager, component_id=info.component_id, gimbal_device_id=info.gimbal_device_id)
+        if info.limits is not None:
+            self._limits = info.limits
         else:
-            self._event("warning", f"gimbal manager reported unusable limits {vals}; using {self._limits}")
+            self._event(
+                "warning", f"gimbal manager reported unusable limits {list(info.raw_limits_rad)}; using {self._limits}"
+            )
         lim = self._limits
         self._event(
             "info",
-            f"gimbal manager at compid {self._manager_compid}: device {self._gimbal_device_id}, "
+            f"gimbal manager at compid {info.component_id}: device {info.gimbal_device_id}, "
             f"cap_flags {info.cap_flags:#x}, limits pitch {lim.pitch_min_deg:.1f}..{lim.pitch_max_deg:.1f} "
             f"yaw {lim.yaw_min_deg:.1f}..{lim.yaw_max_deg:.1f} deg",
         )
@@ -523,118 +339,18 @@ class MavlinkGimbalLink(GimbalLink):
         target = self._autopilot_id
         assert target is not None
         for msg_id, rate_hz in (
-            (MSG_GIMBAL_DEVICE_ATTITUDE_STATUS, self.config.attitude_rate_hz),
-            (MSG_GIMBAL_MANAGER_STATUS, self.config.status_rate_hz),
+            (wire.MSG_GIMBAL_DEVICE_ATTITUDE_STATUS, self.config.attitude_rate_hz),
+            (wire.MSG_GIMBAL_MANAGER_STATUS, self.config.status_rate_hz),
         ):
-            ack = self._command(
-                mav.MAV_CMD_SET_MESSAGE_INTERVAL,
+            ack = self._commands.send(
+                wire.MAV_CMD_SET_MESSAGE_INTERVAL,
                 (float(msg_id), 1e6 / rate_hz, 0, 0, 0, 0, 0),
-                target_compid=target[1],
+                target=target,
                 retries=1,
             )
-            if ack is None or ack.result != mav.MAV_RESULT_ACCEPTED:
-                why = "no answer" if ack is None else self._ack_reason(ack)
+            if ack is None or ack.result != wire.MAV_RESULT_ACCEPTED:
+                why = "no answer" if ack is None else self._commands.describe(ack)
                 self._event("warning", f"SET_MESSAGE_INTERVAL({msg_id}, {rate_hz:g} Hz): {why}")
-
-    def _take_control(self) -> str | None:
-        """Send DO_GIMBAL_MANAGER_CONFIGURE taking primary control; the refusal reason or None."""
-        sysid, compid = self._own_id
-        ack = self._command(
-            mav.MAV_CMD_DO_GIMBAL_MANAGER_CONFIGURE,
-            (float(sysid), float(compid), -1.0, -1.0, 0.0, 0.0, float(self._gimbal_device_id)),
-            target_compid=self._manager_compid,
-        )
-        if ack is None:
-            return f"no COMMAND_ACK after {self.config.retries + 1} tries"
-        if ack.result != mav.MAV_RESULT_ACCEPTED:
-            return self._ack_reason(ack)
-        with self._cond:
-            self._owned_confirmed = False
-            # a 281 naming us confirms it; without one (no 281 stream) trust the ack
-            self._cond.wait_for(lambda: self._owner == self._own_id, timeout=max(0.5, 3.0 / self.config.status_rate_hz))
-            if self._owner == self._own_id:
-                self._owned_confirmed = True
-        self._event("info", f"took primary gimbal control as {sysid}/{compid}")
-        return None
-
-    def _release_control(self, retries: int) -> None:
-        ack = self._command(
-            mav.MAV_CMD_DO_GIMBAL_MANAGER_CONFIGURE,
-            (-3.0, -3.0, -3.0, -3.0, 0.0, 0.0, float(self._gimbal_device_id)),
-            target_compid=self._manager_compid,
-            retries=retries,
-        )
-        if ack is not None and ack.result == mav.MAV_RESULT_ACCEPTED:
-            self._event("info", "released gimbal control")
-        else:
-            self._event(
-                "warning", f"release of gimbal control not acknowledged ({self._ack_reason(ack) if ack else 'no ack'})"
-            )
-
-    # --- commands -----------------------------------------------------------------------
-    def _command(
-        self,
-        command: int,
-        params: tuple[float, ...],
-        *,
-        target_compid: int,
-        retries: int | None = None,
-        confirmation: int = 0,
-    ) -> Any:
-        """COMMAND_LONG with ack matching and retries; the final COMMAND_ACK or None on timeout."""
-        if self._stop.is_set():
-            return None
-        retries = self.config.retries if retries is None else retries
-        target_sys = self._autopilot_id[0] if self._autopilot_id else 1
-        slot = _AckSlot(command)
-        with self._cond:
-            self._ack_waiters.setdefault(command, []).append(slot)
-        try:
-            for attempt in range(retries + 1):
-                msg = self._mav.command_long_encode(
-                    target_sys, target_compid, command, min(confirmation + attempt, 255), *params
-                )
-                self._send_msg(msg)
-                deadline = time.monotonic() + self.config.command_timeout_s
-                with self._cond:
-                    while not self._stop.is_set():
-                        ack = slot.ack
-                        if ack is not None and ack.result != mav.MAV_RESULT_IN_PROGRESS:
-                            break
-                        if ack is not None:  # IN_PROGRESS: extend the wait
-                            slot.ack = None
-                            deadline = time.monotonic() + self.config.command_timeout_s
-                        remaining = deadline - time.monotonic()
-                        if remaining <= 0:
-                            break
-                        self._cond.wait(remaining)
-                    ack = slot.ack
-                if ack is not None and ack.result != mav.MAV_RESULT_IN_PROGRESS:
-                    if ack.result == mav.MAV_RESULT_TEMPORARILY_REJECTED and attempt < retries:
-                        slot.ack = None
-                        continue
-                    return ack
-                if self._stop.is_set():
-                    return None
-                log.debug("no ack for %s (try %d)", _COMMAND_NAMES.get(command, command), attempt + 1)
-            return None
-        finally:
-            with self._cond:
-                waiters = self._ack_waiters.get(command, [])
-                if slot in waiters:
-                    waiters.remove(slot)
-
-    def _ack_reason(self, ack: Any) -> str:
-        name = _COMMAND_NAMES.get(ack.command, str(ack.command))
-        reason = f"{name} -> {_RESULT_NAMES.get(ack.result, str(ack.result))}"
-        if getattr(ack, "result_param2", 0):
-            reason += f" (result_param2={ack.result_param2})"
-        now = time.monotonic_ns()
-        with self._cond:
-            texts = [t for (t_ns, t) in self._statustext if now - t_ns < 2_000_000_000]
-        if texts:
-            reason += f": {texts[-1]}"
-        return reason
 
     def _send_msg(self, msg: Any) -> None:
         conn = self._conn
@@ -700,8 +416,7 @@ class MavlinkGimbalLink(GimbalLink):
         elif mtype == "GIMBAL_MANAGER_STATUS":
             self._on_manager_status(msg)
         elif mtype == "STATUSTEXT":
-            with self._cond:
-                self._statustext.append((time.monotonic_ns(), str(msg.text)))
+            self._commands.note_statustext(str(msg.text))
         with self._cond:
             self._msg_count[msg_id] = self._msg_count.get(msg_id, 0) + 1
             self._last_msg[msg_id] = msg
@@ -710,13 +425,7 @@ class MavlinkGimbalLink(GimbalLink):
     def _on_heartbeat(self, msg: Any, src: tuple[int, int]) -> None:
         with self._cond:
             if self._autopilot_id is None:
-                want = self.config.target_system
-                if (
-                    src[1] == mav.MAV_COMP_ID_AUTOPILOT1
-                    and msg.autopilot != mav.MAV_AUTOPILOT_INVALID
-                    and msg.type not in _NON_AUTOPILOT_TYPES
-                    and (want is None or want == src[0])
-                ):
+                if is_autopilot_heartbeat(msg, src, self.config.target_system):
                     self._autopilot_id = src
                     self._autopilot_type = int(msg.autopilot)
                     self._last_hb_ns = time.monotonic_ns()
@@ -731,20 +440,15 @@ class MavlinkGimbalLink(GimbalLink):
             self._cond.notify_all()
 
     def _on_attitude(self, msg: Any, src: tuple[int, int]) -> None:
-        dev = self._gimbal_device_id
+        dev = self._manager.gimbal_device_id
         gid = int(getattr(msg, "gimbal_device_id", 0) or 0)
         if dev and gid not in (0, dev) and src[1] != dev:
             return
-        q = tuple(float(v) for v in msg.q)
+        q = [float(v) for v in msg.q]
         if not all(math.isfinite(v) for v in q):
             return
-        roll, pitch, yaw = quaternion_to_euler(q)  # type: ignore[arg-type]
-        att = GimbalAttitude(
-            pitch_deg=math.degrees(pitch),
-            yaw_deg=math.degrees(yaw),
-            roll_deg=math.degrees(roll),
-            time_boot_ms=int(msg.time_boot_ms),
-        )
+        roll, pitch, yaw = euler_deg_from_quaternion(q)
+        att = GimbalAttitude(pitch_deg=pitch, yaw_deg=yaw, roll_deg=roll, time_boot_ms=int(msg.time_boot_ms))
         with self._cond:
             self._attitude = att
 
@@ -754,41 +458,33 @@ class MavlinkGimbalLink(GimbalLink):
             self.config.component_id,
         ):
             return
-        with self._cond:
-            waiters = self._ack_waiters.get(msg.command)
-            if waiters:
-                for slot in waiters:
-                    slot.ack = msg
-                return
-        if msg.result not in (mav.MAV_RESULT_ACCEPTED, mav.MAV_RESULT_IN_PROGRESS):
+        if self._commands.offer(msg):
+            return
+        if msg.result not in (wire.MAV_RESULT_ACCEPTED, wire.MAV_RESULT_IN_PROGRESS):
             self.stats.setpoints_refused += 1
             now = time.monotonic_ns()
             if now - self._last_async_warn_ns > 1_000_000_000:  # rate-limited
                 self._last_async_warn_ns = now
-                reason = self._ack_reason(msg)
+                reason = self._commands.describe(msg)
                 log.warning("gimbal refused a setpoint: %s", reason)
                 self.recorder.record_event(now, "warning", f"gimbal refused a setpoint: {reason}")
 
     def _on_manager_status(self, msg: Any) -> None:
-        dev = self._gimbal_device_id
+        dev = self._manager.gimbal_device_id
         if dev and msg.gimbal_device_id not in (0, dev):
             return
         owner = (int(msg.primary_control_sysid), int(msg.primary_control_compid))
+        encoder = self._encoder
         with self._cond:
-            self._owner = owner
-            if self._protocol is None or self._protocol == "legacy":
-                return
-            if owner == self._own_id:
-                self._owned_confirmed = True
-                if self._state is LinkState.NO_CONTROL:
-                    self._set_state_locked(LinkState.READY, "info", "primary gimbal control is ours again")
-            elif owner == (0, 0):
-                if self._state is LinkState.NO_CONTROL and self.config.reclaim_control:
-                    self._reclaim_pending = True
-                    self._wake.set()
-            elif self._state is LinkState.READY and self._owned_confirmed:
+            steering = encoder is not None and encoder.needs_primary_control
+            change = self._control.observe(owner, self._state, steering=steering)
+            if change is ControlChange.REGAINED:
+                self._set_state_locked(LinkState.READY, "info", "primary gimbal control is ours again")
+            elif change is ControlChange.FREE:
+                self._reclaim_pending = True
+                self._wake.set()
+            elif change is ControlChange.TAKEN:
                 self.stats.control_lost += 1
-                self._owned_confirmed = False
                 self._set_state_locked(
                     LinkState.NO_CONTROL,
                     "warning",
@@ -839,8 +535,8 @@ class MavlinkGimbalLink(GimbalLink):
     def _send_heartbeat(self) -> None:
         if self._conn is None:
             return
-        msg = self._mav.heartbeat_encode(
-            mav.MAV_TYPE_ONBOARD_CONTROLLER, mav.MAV_AUTOPILOT_INVALID, 0, 0, mav.MAV_STATE_ACTIVE
+        msg = self._builder.heartbeat_encode(
+            wire.MAV_TYPE_ONBOARD_CONTROLLER, wire.MAV_AUTOPILOT_INVALID, 0, 0, wire.MAV_STATE_ACTIVE
         )
         self._send_msg(msg)
 
@@ -848,8 +544,8 @@ class MavlinkGimbalLink(GimbalLink):
         """The autopilot's heartbeat returned after a loss: re-request streams and retake control."""
         self._event("info", f"autopilot HEARTBEAT back on {self.config.url}: re-acquiring the gimbal")
         self._set_intervals()
-        if self._protocol and self._protocol.startswith("v2"):
-            refusal = self._take_control()
+        if self._encoder is not None and self._encoder.needs_primary_control:
+            refusal = self._control.take(self._manager)
             if refusal is not None:
                 self._set_state(LinkState.NO_CONTROL, "warning", f"could not retake gimbal control: {refusal}")
                 return
@@ -858,7 +554,7 @@ class MavlinkGimbalLink(GimbalLink):
                 self._set_state_locked(LinkState.READY, "info", "gimbal control ready again")
 
     def _reclaim(self) -> None:
-        refusal = self._take_control()
+        refusal = self._control.take(self._manager)
         if refusal is None:
             with self._cond:
                 if self._state is LinkState.NO_CONTROL:
@@ -908,16 +604,4 @@ class MavlinkGimbalLink(GimbalLink):
         self._wake_r = self._wake_w = None
 
 
-def _finite_or(v: float | None, default: float) -> float:
-    return v if v is not None and math.isfinite(v) else default
-
-
-__all__ = [
-    "PROTOCOLS",
-    "LinkStats",
-    "MavlinkGimbalLink",
-    "MavlinkLinkConfig",
-    "euler_to_quaternion",
-    "quaternion_to_euler",
-    "read_signing_key",
-]
+__all__ = ["PROTOCOLS", "LinkStats", "MavlinkGimbalLink", "MavlinkLinkConfig", "ProtocolChoice"]

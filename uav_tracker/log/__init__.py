@@ -4,6 +4,11 @@
 (``logs/<timestamp>.mcap`` when ``path`` is None). See :mod:`uav_tracker.log.recorder` for the
 channels, the threading and the crash-safety guarantees; :mod:`uav_tracker.log.reader` reads
 complete and truncated files back.
+
+Recording: ``recorder`` (queue + writer thread), ``config``, ``stats``, ``guarded_file`` (the
+crash-safe file), ``rotation`` (the files of a recording), ``channels``, ``jsonable``, and
+``encode/`` (one module per record kind). Reading: ``reader``, ``topics`` (names and schemas),
+``info``, ``plot``, ``export``, ``metrics``; ``bench`` times the recorder.
 """
 
 from __future__ import annotations
@@ -11,7 +16,9 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from uav_tracker.log.recorder import McapRecorder, RecorderConfig, RecorderStats
+from uav_tracker.log.config import RecorderConfig
+from uav_tracker.log.recorder import McapRecorder
+from uav_tracker.log.stats import RecorderStats
 
 DEFAULT_LOG_DIR = Path("logs")
 

@@ -23,7 +23,7 @@ import cv2
 import numpy as np
 
 from uav_tracker.log import open_recorder
-from uav_tracker.recording import StepRecord, TruthRecord
+from uav_tracker.recording import StepOutcome, StepRecord, TruthRecord
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -86,7 +86,8 @@ def run_bench(*, frames: int, fps: float, width: int, height: int, jpeg_quality:
         rec.record_step(t, StepRecord(frame_index=i, raw_x=0.1, raw_y=-0.1, smoothed_x=0.08, smoothed_y=-0.07,
                                       commanded_pitch_deg=-9.0, commanded_yaw_deg=6.0, reported_pitch_deg=-10.0,
                                       reported_yaw_deg=5.0,
-                                      latency_ms={"resize": 0.2, "infer": 4.0, "wma": 0.01, "send": 0.1, "total": 4.4}))
+                                      latency_ms={"resize": 0.2, "infer": 4.0, "wma": 0.01, "send": 0.1, "total": 4.4},
+                                      command_msg_id=287, outcome=StepOutcome.STEERED))
         rec.record_mavlink(t, "out", "GIMBAL_MANAGER_SET_PITCHYAW",
                            {"pitch": -0.157, "yaw": 0.105, "pitch_rate": float("nan"), "yaw_rate": float("nan")}, raw)
         rec.record_mavlink(t, "in", "GIMBAL_DEVICE_ATTITUDE_STATUS",

@@ -1,13 +1,15 @@
 """``log info``: what a flight log holds, in one pass over the file.
 
-Duration, channels with counts and rates, gaps (frames missing, link-loss periods), commands and
-acks, the recorder's own drop counters, and the SITL metrics when present. Works on truncated
+Duration, channels with counts and rates, gaps (frames missing, link-loss periods), what the
+controller's steps did (steered / held / skipped / not-sent, where the log records it), commands
+and acks, the recorder's own drop counters, and the SITL metrics when present. Works on truncated
 files (partial results plus a note of what was lost).
 """
 
 from __future__ import annotations
 
 import itertools
+import math
 import statistics
 from collections import Counter
 from dataclasses import asdict, dataclass, field
@@ -16,6 +18,7 @@ from typing import Any
 
 from uav_tracker.log import topics
 from uav_tracker.log.reader import LogReader
+from uav_tracker.recording import StepOutcome, StepRecord, TruthRecord
 
 HEARTBEAT_LOSS_S = 3.0
 """A gap between received HEARTBEATs longer than this counts as a link-loss period."""
@@ -115,7 +118,9 @@ def summarize(path: str | Path) -> LogInfo:
     schema: dict[str, tuple[str | None, str]] = {}
     image_times: list[int] = []
     heartbeat_times: list[int] = []
-    steps: list[dict[str, Any]] = []
+    steps: list[StepRecord] = []
+    outcomes: Counter[StepOutcome] = Counter()
+    """Only over steps that recorded their outcome (older logs did not)."""
     truth_visible: list[int] = []
     events: list[tuple[int, int, str]] = []
     out_types: Counter[str] = Counter()
@@ -137,9 +142,13 @@ def summarize(path: str | Path) -> LogInfo:
         if topic == topics.CAMERA_IMAGE:
             image_times.append(t)
         elif topic == topics.CONTROLLER_STEP:
-            steps.append(m.decode())
+            d = m.decode()
+            step = StepRecord.from_json(d)
+            steps.append(step)
+            if "outcome" in d:
+                outcomes[step.outcome] += 1
         elif topic == topics.SITL_TRUTH:
-            truth_visible.append(int(m.decode().get("visible_count", 0)))
+            truth_visible.append(len(TruthRecord.from_json(m.decode()).visible_ids))
         elif topic == topics.SITL_METRICS:
             last_metrics = m.decode()
         elif topic == topics.RECORDER_STATS:
@@ -198,7 +207,7 @@ def summarize(path: str | Path) -> LogInfo:
         frames["max_interval_s"] = round(max(dts), 4)
         frames["image_gaps"] = [asdict(p) for p in _gaps(image_times, max(FRAME_GAP_FACTOR * med, 0.05), start)]
     if steps:
-        idx = sorted(int(s["frame_index"]) for s in steps if s.get("frame_index") is not None)
+        idx = sorted(s.frame_index for s in steps)
         missing, ranges = _missing_ranges(idx, 1)
         frames.update(steps=len(steps), first_index=idx[0] if idx else None, last_index=idx[-1] if idx else None,
                       frames_missing=missing, missing_ranges=ranges[:20])
@@ -208,20 +217,25 @@ def summarize(path: str | Path) -> LogInfo:
 
     # Controller: latency and command ranges.
     if steps:
-        totals = [float(s["latency_ms"]["total"]) for s in steps
-                  if isinstance(s.get("latency_ms"), dict) and isinstance(s["latency_ms"].get("total"), int | float)]
+        totals = [t for s in steps if math.isfinite(t := s.latency_ms.get("total", math.nan))]
         ctl: dict[str, Any] = {"steps": len(steps),
-                               "commands": sum(1 for s in steps if s.get("commanded_pitch_deg") is not None)}
+                               "commands": sum(1 for s in steps if s.commanded_pitch_deg is not None
+                                               or s.commanded_pitch_rate_deg_s is not None)}
+        if outcomes:
+            ctl["outcomes"] = {o.value: outcomes[o] for o in StepOutcome}
         if totals:
             totals.sort()
             ctl["latency_total_ms"] = {"mean": round(statistics.fmean(totals), 3),
                                        "p50": round(totals[len(totals) // 2], 3),
                                        "p99": round(totals[min(len(totals) - 1, int(0.99 * len(totals)))], 3),
                                        "max": round(totals[-1], 3)}
-        for key in ("commanded_pitch_deg", "commanded_yaw_deg"):
-            vals = [float(s[key]) for s in steps if isinstance(s.get(key), int | float)]
-            if vals:
-                ctl[key.replace("commanded_", "commanded_range_")] = [round(min(vals), 3), round(max(vals), 3)]
+        for key, vals in (("commanded_range_pitch_deg", [s.commanded_pitch_deg for s in steps]),
+                          ("commanded_range_yaw_deg", [s.commanded_yaw_deg for s in steps]),
+                          ("commanded_range_pitch_rate_deg_s", [s.commanded_pitch_rate_deg_s for s in steps]),
+                          ("commanded_range_yaw_rate_deg_s", [s.commanded_yaw_rate_deg_s for s in steps])):
+            finite = [v for v in vals if v is not None and math.isfinite(v)]
+            if finite:
+                ctl[key] = [round(min(finite), 3), round(max(finite), 3)]
         info.controller = ctl
 
     # Link: heartbeat gaps and link events.
@@ -287,6 +301,8 @@ def format_info(info: LogInfo) -> str:
         lat = c.get("latency_total_ms")
         lines.append(f"controller: {c['steps']} steps, {c['commands']} commands"
                      + (f", latency total mean {lat['mean']} ms p99 {lat['p99']} ms" if lat else ""))
+        if c.get("outcomes"):
+            lines.append("  steps: " + ", ".join(f"{k} {v}" for k, v in c["outcomes"].items()))
     link = info.link
     losses = link.get("loss_periods", [])
     lines.append(f"link: {link.get('heartbeats_in', 0)} heartbeats in, {len(losses)} loss periods")

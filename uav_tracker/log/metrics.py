@@ -15,6 +15,7 @@ from uav_tracker.errors import LogError
 from uav_tracker.log import topics
 from uav_tracker.log.reader import LogReader
 from uav_tracker.metrics import MonitoringMetrics
+from uav_tracker.recording import TruthRecord
 
 
 @dataclass(frozen=True, slots=True)
@@ -54,17 +55,17 @@ def recompute_metrics(path: str | Path) -> LogMetrics:
             or topics.size_value(info, "image_width", "image_height", "output_size"))
     if size is None:
         notes.append("no window size in /run/info: centroid distance not computed")
-    by_frame: dict[int, dict[str, Any]] = {}
+    by_frame: dict[int, TruthRecord] = {}
     for m in truth:
-        d = m.decode()
-        by_frame[int(d.get("frame_index", len(by_frame)))] = d
+        record = TruthRecord.from_json(m.decode())
+        by_frame[record.frame_index] = record
     metrics = MonitoringMetrics()
-    for _, d in sorted(by_frame.items()):
-        cx, cy = d.get("centroid_x_px"), d.get("centroid_y_px")
+    for _, record in sorted(by_frame.items()):
         dist = None
-        if size is not None and isinstance(cx, int | float) and isinstance(cy, int | float):
+        if size is not None and record.centroid_px is not None:
+            cx, cy = record.centroid_px
             dist = math.hypot(cx - size[0] / 2.0, cy - size[1] / 2.0)
-        metrics.update(int(d.get("visible_count", 0)), dist)
+        metrics.update(len(record.visible_ids), dist)
     result = metrics.result().as_dict()
     if size is None:
         result["avg_centroid_distance_px"] = None

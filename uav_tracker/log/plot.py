@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import logging
 from pathlib import Path
-from typing import Any
 
 from uav_tracker.errors import LogError
 from uav_tracker.log import topics
 from uav_tracker.log.reader import LogReader
+from uav_tracker.recording import StepRecord, TruthRecord
 
 logger = logging.getLogger(__name__)
 
@@ -16,8 +16,9 @@ LEGEND = {"loc": "upper left", "bbox_to_anchor": (1.005, 1.0), "fontsize": 7, "b
 """Legends right of each panel, never over the data."""
 
 
-def _num(v: Any) -> float:
-    return float(v) if isinstance(v, int | float) else float("nan")
+def _num(v: float | None) -> float:
+    """A value to plot: None (nothing sent, not reported) is a gap, like NaN."""
+    return float("nan") if v is None else v
 
 
 def plot_log(path: str | Path, out: str | Path) -> Path:
@@ -35,6 +36,8 @@ def plot_log(path: str | Path, out: str | Path) -> Path:
         note = f" ({reader.problems[0]})" if reader.problems else ""
         raise LogError(f"{reader.path}: no {topics.CONTROLLER_STEP} or {topics.SITL_TRUTH} messages to plot{note}")
     t0 = min(m.log_time_ns for m in steps + truth)
+    tt = [(m.log_time_ns - t0) / 1e9 for m in truth]
+    td = [TruthRecord.from_json(m.decode()) for m in truth]
     panels = 4 if truth else 3
     fig, axes = plt.subplots(panels, 1, figsize=(13, 2.6 * panels + 0.6), sharex=True)
     title = Path(path).name + ("" if reader.complete else "  (incomplete log)")
@@ -42,40 +45,38 @@ def plot_log(path: str | Path, out: str | Path) -> Path:
 
     if steps:
         t = [(m.log_time_ns - t0) / 1e9 for m in steps]
-        s = [m.decode() for m in steps]
+        s = [StepRecord.from_json(m.decode()) for m in steps]
         ax = axes[0]
-        ax.plot(t, [_num(x.get("commanded_pitch_deg")) for x in s], color="tab:blue", lw=1.2, label="commanded pitch")
-        ax.plot(t, [_num(x.get("reported_pitch_deg")) for x in s], color="tab:blue", lw=1.0, ls="--",
+        ax.plot(t, [_num(x.commanded_pitch_deg) for x in s], color="tab:blue", lw=1.2, label="commanded pitch")
+        ax.plot(t, [_num(x.reported_pitch_deg) for x in s], color="tab:blue", lw=1.0, ls="--",
                 label="reported pitch")
-        ax.plot(t, [_num(x.get("commanded_yaw_deg")) for x in s], color="tab:orange", lw=1.2, label="commanded yaw")
-        ax.plot(t, [_num(x.get("reported_yaw_deg")) for x in s], color="tab:orange", lw=1.0, ls="--",
+        ax.plot(t, [_num(x.commanded_yaw_deg) for x in s], color="tab:orange", lw=1.2, label="commanded yaw")
+        ax.plot(t, [_num(x.reported_yaw_deg) for x in s], color="tab:orange", lw=1.0, ls="--",
                 label="reported yaw")
         if truth:
-            tt = [(m.log_time_ns - t0) / 1e9 for m in truth]
-            td = [m.decode() for m in truth]
-            ax.plot(tt, [_num(x.get("pitch_deg")) for x in td], color="tab:blue", lw=0.6, alpha=0.5, label="SITL pitch")
-            ax.plot(tt, [_num(x.get("yaw_deg")) for x in td], color="tab:orange", lw=0.6, alpha=0.5, label="SITL yaw")
+            ax.plot(tt, [x.pitch_deg for x in td], color="tab:blue", lw=0.6, alpha=0.5, label="SITL pitch")
+            ax.plot(tt, [x.yaw_deg for x in td], color="tab:orange", lw=0.6, alpha=0.5, label="SITL yaw")
         ax.set_ylabel("gimbal [deg]")
         ax.legend(**LEGEND)
         ax.grid(alpha=0.3)
 
         ax = axes[1]
-        ax.plot(t, [_num(x.get("raw_x")) for x in s], color="tab:green", lw=0.8, alpha=0.6, label="C3Net raw x")
-        ax.plot(t, [_num(x.get("wma_x")) for x in s], color="tab:green", lw=1.5, label="WMA x")
-        ax.plot(t, [_num(x.get("raw_y")) for x in s], color="tab:purple", lw=0.8, alpha=0.6, label="C3Net raw y")
-        ax.plot(t, [_num(x.get("wma_y")) for x in s], color="tab:purple", lw=1.5, label="WMA y")
+        ax.plot(t, [x.raw_x for x in s], color="tab:green", lw=0.8, alpha=0.6, label="C3Net raw x")
+        ax.plot(t, [x.smoothed_x for x in s], color="tab:green", lw=1.5, label="WMA x")
+        ax.plot(t, [x.raw_y for x in s], color="tab:purple", lw=0.8, alpha=0.6, label="C3Net raw y")
+        ax.plot(t, [x.smoothed_y for x in s], color="tab:purple", lw=1.5, label="WMA y")
         if truth:
-            ax.plot(tt, [_num(x.get("label_x")) for x in td], color="tab:green", lw=0.6, ls=":", label="truth x")
-            ax.plot(tt, [_num(x.get("label_y")) for x in td], color="tab:purple", lw=0.6, ls=":", label="truth y")
+            ax.plot(tt, [x.label_x for x in td], color="tab:green", lw=0.6, ls=":", label="truth x")
+            ax.plot(tt, [x.label_y for x in td], color="tab:purple", lw=0.6, ls=":", label="truth y")
         ax.set_ylabel("displacement [-1,1]")
         ax.set_ylim(-1.05, 1.05)
         ax.legend(**LEGEND)
         ax.grid(alpha=0.3)
 
         ax = axes[2]
-        stages = sorted({k for x in s for k in (x.get("latency_ms") or {})})
+        stages = sorted({k for x in s for k in x.latency_ms})
         for stage in stages:
-            ax.plot(t, [_num((x.get("latency_ms") or {}).get(stage)) for x in s], lw=1.0 if stage == "total" else 0.7,
+            ax.plot(t, [_num(x.latency_ms.get(stage)) for x in s], lw=1.0 if stage == "total" else 0.7,
                     label=stage)
         ax.set_ylabel("latency [ms]")
         if stages:
@@ -88,11 +89,9 @@ def plot_log(path: str | Path, out: str | Path) -> Path:
             ax.text(0.5, 0.5, f"no {topics.CONTROLLER_STEP} in this log", transform=ax.transAxes, ha="center")
 
     if truth:
-        tt = [(m.log_time_ns - t0) / 1e9 for m in truth]
-        td = [m.decode() for m in truth]
         ax = axes[3]
-        ax.step(tt, [int(x.get("visible_count", 0)) for x in td], where="post", color="tab:red", label="targets in FoV")
-        ax.step(tt, [len(x.get("boxes", [])) for x in td], where="post", color="grey", lw=0.7,
+        ax.step(tt, [len(x.visible_ids) for x in td], where="post", color="tab:red", label="targets in FoV")
+        ax.step(tt, [len(x.boxes) for x in td], where="post", color="grey", lw=0.7,
                 label="targets overlapping the window")
         ax.set_ylabel("targets")
         ax.legend(**LEGEND)

@@ -8,7 +8,14 @@ channels below are JSON with a JSON Schema, which Foxglove plots without any ext
 from __future__ import annotations
 
 import json
+import types
+import typing
+from collections.abc import Mapping
+from dataclasses import MISSING, fields
+from enum import Enum
 from typing import Any
+
+from uav_tracker.recording import StepRecord, field_types
 
 CAMERA_IMAGE = "/camera/image"
 CAMERA_ANNOTATIONS = "/camera/annotations"
@@ -38,23 +45,68 @@ def mavlink_topic(direction: str, msg_type: str) -> str:
 
 _NUM_OR_NULL: dict[str, Any] = {"type": ["number", "null"]}
 
-CONTROLLER_STEP_SCHEMA: dict[str, Any] = {
-    "title": "uav_tracker.ControllerStep",
-    "description": "One control-loop pass: C3Net raw output, WMA output, commanded and reported gimbal angles.",
-    "type": "object",
-    "properties": {
-        "frame_index": {"type": "integer"},
-        "raw_x": {"type": "number", "description": "C3Net output, normalised, right positive"},
-        "raw_y": {"type": "number", "description": "C3Net output, normalised, down positive"},
-        "wma_x": {"type": "number"},
-        "wma_y": {"type": "number"},
-        "commanded_pitch_deg": _NUM_OR_NULL,
-        "commanded_yaw_deg": _NUM_OR_NULL,
-        "reported_pitch_deg": _NUM_OR_NULL,
-        "reported_yaw_deg": _NUM_OR_NULL,
-        "latency_ms": {"type": "object", "additionalProperties": {"type": "number"}},
+
+def _type_schema(tp: Any) -> dict[str, Any]:
+    """JSON Schema of one record field type, as :meth:`StepRecord.to_json` writes it (NaN is ``null``)."""
+    origin = typing.get_origin(tp)
+    if origin in (typing.Union, types.UnionType):
+        (inner,) = [a for a in typing.get_args(tp) if a is not type(None)]
+        schema = _type_schema(inner)
+        base = schema["type"][0] if isinstance(schema["type"], list) else schema["type"]
+        return {**schema, "type": [base, "null"]}
+    if tp is float:
+        return dict(_NUM_OR_NULL)
+    if tp is int:
+        return {"type": "integer"}
+    if isinstance(tp, type) and issubclass(tp, Enum):
+        return {"type": "string", "enum": [m.value for m in tp]}
+    if origin in (Mapping, dict):
+        return {"type": "object", "additionalProperties": _type_schema(typing.get_args(tp)[1])}
+    raise TypeError(f"no JSON Schema for field type {tp!r}")
+
+
+def record_schema(cls: type, *, title: str, description: str, descriptions: Mapping[str, str]) -> dict[str, Any]:
+    """The JSON Schema of a record dataclass's ``to_json()``: one property per field, by the field's name.
+
+    ``descriptions`` may only name fields (a renamed field fails here, at import, not in a log).
+    """
+    types_by_field = field_types(cls)
+    unknown = set(descriptions) - set(types_by_field)
+    if unknown:
+        raise TypeError(f"descriptions of {cls.__name__} name no field: {sorted(unknown)}")
+    properties = {}
+    for name, tp in types_by_field.items():
+        prop = _type_schema(tp)
+        if name in descriptions:
+            prop["description"] = descriptions[name]
+        properties[name] = prop
+    required = [f.name for f in fields(cls) if f.default is MISSING and f.default_factory is MISSING]
+    return {"title": title, "description": description, "type": "object", "properties": properties,
+            "required": required}
+
+
+CONTROLLER_STEP_SCHEMA: dict[str, Any] = record_schema(
+    StepRecord,
+    title="uav_tracker.ControllerStep",
+    description="One control-loop pass: steering raw output, smoothed (WMA) output, commanded and reported "
+                "gimbal angles, the commanded rates, the MAVLink message id and what the step did.",
+    descriptions={
+        "raw_x": "steering (C3Net) output, normalised, right positive; null when the step had none",
+        "raw_y": "steering (C3Net) output, normalised, down positive; null when the step had none",
+        "smoothed_x": "smoothed (WMA) output, right positive; null when the step had none",
+        "smoothed_y": "smoothed (WMA) output, down positive; null when the step had none",
+        "commanded_pitch_deg": "angle setpoint sent; null when a rate or nothing was sent",
+        "commanded_yaw_deg": "angle setpoint sent; null when a rate or nothing was sent",
+        "commanded_pitch_rate_deg_s": "rate setpoint sent; null when an angle or nothing was sent",
+        "commanded_yaw_rate_deg_s": "rate setpoint sent; null when an angle or nothing was sent",
+        "reported_pitch_deg": "attitude the gimbal reported; null before the first report",
+        "reported_yaw_deg": "attitude the gimbal reported; null before the first report",
+        "command_msg_id": "MAVLink message id that carried the setpoint",
+        "latency_ms": "per-stage latency",
+        "outcome": "steered / held (no model output) / skipped (bad frame) / not-sent",
     },
-}
+)
+"""Generated from :class:`~uav_tracker.recording.StepRecord`: the keys are its field names."""
 
 RUN_INFO_SCHEMA: dict[str, Any] = {
     "title": "uav_tracker.RunInfo",

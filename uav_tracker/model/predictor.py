@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import hashlib
 import logging
+import time
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from pathlib import Path
@@ -34,7 +35,12 @@ def file_hash(path: Path) -> str:
 
 
 class Predictor(ABC):
-    """A C3Net backend: BGR uint8 frame -> normalised displacement in [-1, 1]."""
+    """A C3Net backend: BGR uint8 frame -> normalised displacement in [-1, 1].
+
+    A backend implements :meth:`_run` (the network on a preprocessed batch); everything public --
+    :meth:`predict`, :meth:`predict_timed`, :meth:`predict_batch`, :meth:`forward` -- is built on it
+    here, once, with the same preprocessing and the same output checks.
+    """
 
     name: str = "predictor"
     model_hash: str = ""
@@ -49,6 +55,19 @@ class Predictor(ABC):
         out = self._checked(self._run(preprocess(image_bgr, size=self.input_size)))
         return Displacement(float(out[0, 0]), float(out[0, 1]))
 
+    def predict_timed(self, image_bgr: np.ndarray) -> tuple[Displacement, dict[str, float]]:
+        """:meth:`predict`, with the time of each stage in ms.
+
+        ``resize``: preprocessing to the network input (resize, BGR -> RGB, scaling); ``infer``: the
+        network and the output check. These are the stages ``bench controller`` prints.
+        """
+        t0 = time.perf_counter_ns()
+        batch = preprocess(image_bgr, size=self.input_size)
+        t1 = time.perf_counter_ns()
+        out = self._checked(self._run(batch))
+        t2 = time.perf_counter_ns()
+        return Displacement(float(out[0, 0]), float(out[0, 1])), {"resize": (t1 - t0) / 1e6, "infer": (t2 - t1) / 1e6}
+
     def predict_batch(self, images: Sequence[np.ndarray] | np.ndarray) -> np.ndarray:
         """Displacements ``Nx2`` (float32) for a sequence (or ``NxHxWx3`` array) of BGR uint8 frames."""
         if len(images) == 0:
@@ -56,11 +75,16 @@ class Predictor(ABC):
         batch = np.concatenate([preprocess(im, size=self.input_size) for im in images])
         return self._checked(self._run(batch))
 
+    def forward(self, batch: np.ndarray) -> np.ndarray:
+        """Network output ``Nx2`` (float32, checked) for an already preprocessed ``Nx3xHxW`` float32 batch."""
+        return self._checked(self._run(batch))
+
     @property
     def input_size(self) -> tuple[int, int]:
         return INPUT_SIZE
 
     def _checked(self, out: np.ndarray) -> np.ndarray:
+        """``out`` as float32, or ModelError naming the model when it is not finite ``Nx2``."""
         out = np.asarray(out, dtype=np.float32)
         if out.ndim != 2 or out.shape[1] != 2:
             raise ModelError(f"{self.path}: model output has shape {out.shape}, expected Nx2")

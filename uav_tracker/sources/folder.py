@@ -7,6 +7,7 @@ import time
 from pathlib import Path
 
 import cv2
+import numpy as np
 
 from uav_tracker.errors import ConfigError, SourceError
 from uav_tracker.sources.base import FrameSource, SourceStats
@@ -21,7 +22,8 @@ class ImageFolderSource(FrameSource):
     """Every image of ``folder`` once, sorted by name; unreadable files are skipped and counted.
 
     ``loop=True`` starts again after the last image (then the source never ends). ``fps`` paces
-    delivery like a camera (a monotonic-clock timer); None delivers as fast as they are read.
+    delivery like a camera (a monotonic-clock timer); None delivers as fast as they are read. A
+    paced read whose timeout ends before the next frame is due returns None, like a camera.
     """
 
     def __init__(self, folder: str | Path, *, loop: bool = False, fps: float | None = None) -> None:
@@ -35,6 +37,8 @@ class ImageFolderSource(FrameSource):
         self._files: list[Path] = []
         self._pos = 0
         self._index = 0
+        self._pending: np.ndarray | None = None
+        """Decoded, not yet due (a paced read that timed out keeps it for the next one)."""
         self._open = False
 
     def open(self) -> None:
@@ -44,6 +48,7 @@ class ImageFolderSource(FrameSource):
         if not self._files:
             raise SourceError(f"{self.folder}: no images ({', '.join(IMAGE_EXTENSIONS)})")
         self._pos = 0
+        self._pending = None
         self._open = True
 
     @property
@@ -52,11 +57,31 @@ class ImageFolderSource(FrameSource):
 
     @property
     def ended(self) -> bool:
-        return self._open and not self.loop and self._pos >= len(self._files)
+        return self._open and not self.loop and self._pos >= len(self._files) and self._pending is None
 
     def read(self, timeout_s: float = 1.0) -> Frame | None:
         if not self._open:
             raise SourceError(f"{self.folder}: read() before open()")
+        deadline_ns = time.monotonic_ns() + int(max(timeout_s, 0.0) * 1e9)
+        if self._pending is None:
+            self._pending = self._decode_next()
+        if self.fps is not None:
+            now = time.monotonic_ns()
+            if self._next_ns is not None and now < self._next_ns:
+                if self._next_ns > deadline_ns:  # not due within the timeout: keep it for the next read
+                    time.sleep(max(deadline_ns - now, 0) / 1e9)
+                    return None
+                time.sleep((self._next_ns - now) / 1e9)
+                now = self._next_ns
+            self._next_ns = max(now, self._next_ns or now) + int(1e9 / self.fps)
+        image, self._pending = self._pending, None
+        frame = Frame(image=image, t_ns=time.monotonic_ns(), index=self._index)
+        self._index += 1
+        self.stats.frames_read += 1
+        return frame
+
+    def _decode_next(self) -> np.ndarray:
+        """The next image that decodes (unreadable files are skipped and counted)."""
         while True:
             if self._pos >= len(self._files):
                 if not self.loop:
@@ -71,16 +96,7 @@ class ImageFolderSource(FrameSource):
                 if self.loop and self.stats.decode_errors >= len(self._files) and self.stats.frames_read == 0:
                     raise SourceError(f"{self.folder}: no image decodes")
                 continue
-            if self.fps is not None:
-                now = time.monotonic_ns()
-                if self._next_ns is not None and now < self._next_ns:
-                    time.sleep((self._next_ns - now) / 1e9)
-                    now = self._next_ns
-                self._next_ns = max(now, self._next_ns or now) + int(1e9 / self.fps)
-            frame = Frame(image=image, t_ns=time.monotonic_ns(), index=self._index)
-            self._index += 1
-            self.stats.frames_read += 1
-            return frame
+            return image
 
     def close(self) -> None:
         self._open = False

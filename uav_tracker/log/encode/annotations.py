@@ -5,14 +5,19 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from uav_tracker.log import topics
+from uav_tracker.log.channels import Channels
+from uav_tracker.log.encode.pairing import PendingAnnotation
+from uav_tracker.log.encode.timestamp import foxglove_timestamp
 from uav_tracker.recording import StepRecord, TruthRecord
 
 
-def foxglove_timestamp(t_ns: int) -> Any:
-    """``foxglove.messages.Timestamp`` of a nanosecond time."""
-    from foxglove.messages import Timestamp
+def write_annotation(channels: Channels, p: PendingAnnotation, window_size: tuple[float, float] | None) -> None:
+    """``/camera/annotations`` of one frame, with the image's timestamp (how Foxglove pairs them)."""
+    from foxglove.channels import ImageAnnotationsChannel
 
-    return Timestamp(t_ns // 1_000_000_000, t_ns % 1_000_000_000)
+    msg = build_annotations(p.t_ns, p.width, p.height, p.step, p.truth, window_size, p.frame_index)
+    channels.log(topics.CAMERA_ANNOTATIONS, ImageAnnotationsChannel, msg, p.t_ns)
 
 
 def build_annotations(
@@ -88,9 +93,11 @@ def build_annotations(
         texts.append(TextAnnotation(timestamp=ts, position=Point2(x=4.0, y=height - 6.0),
                                     text=f"visible {len(visible)}", font_size=12.0, text_color=green,
                                     background_color=Color(r=0, g=0, b=0, a=0.5)))
-    if step is not None:
-        points.append(arrow(step.raw_x, step.raw_y, grey, 1.0))
-        points.append(arrow(step.smoothed_x, step.smoothed_y, cyan, 2.0))
+    if step is not None:  # a held or skipped step has no output (NaN): no arrow
+        if math.isfinite(step.raw_x) and math.isfinite(step.raw_y):
+            points.append(arrow(step.raw_x, step.raw_y, grey, 1.0))
+        if math.isfinite(step.smoothed_x) and math.isfinite(step.smoothed_y):
+            points.append(arrow(step.smoothed_x, step.smoothed_y, cyan, 2.0))
         texts.append(TextAnnotation(timestamp=ts, position=Point2(x=4.0, y=14.0),
                                     text=f"#{step.frame_index} wma ({step.smoothed_x:+.2f},{step.smoothed_y:+.2f})",
                                     font_size=12.0, text_color=cyan,

@@ -1,0 +1,88 @@
+"""Discovery: which heartbeat is the autopilot, what its gimbal manager reports, and which protocol to speak.
+
+Pure functions over decoded messages (no sockets), used by the link while it connects:
+
+* :func:`is_autopilot_heartbeat` -- the autopilot is the first HEARTBEAT from compid 1
+  (MAV_COMP_ID_AUTOPILOT1) with a real ``autopilot`` field and a vehicle type; GCSs, gimbals and
+  other companions also send heartbeats (the same test as pymavlink's ``mavfile.post_message``);
+* :class:`ManagerInformation` -- GIMBAL_MANAGER_INFORMATION (280): the manager's compid, the gimbal
+  device id every v2 message must name, and the angle limits (radians on the wire);
+* :func:`choose_v2_encoder` -- PX4 (``src/modules/gimbal``, ``input_mavlink.cpp``) takes
+  GIMBAL_MANAGER_SET_ATTITUDE (282) and never sees SET_PITCHYAW (287): ``mavlink_receiver`` has no
+  case for it. ArduPilot (``libraries/AP_Mount``) accepts both; 287 is the simpler one there. Any
+  other autopilot gets 282, which both major managers accept.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from uav_tracker.link import wire
+from uav_tracker.link.encoders import AttitudeEncoder, PitchYawEncoder, SetpointEncoder, SetpointTarget
+from uav_tracker.types import AngleLimits
+
+_NON_AUTOPILOT_TYPES = {wire.MAV_TYPE_GCS, wire.MAV_TYPE_GIMBAL, wire.MAV_TYPE_ONBOARD_CONTROLLER}
+_AUTOPILOT_NAMES = {wire.MAV_AUTOPILOT_PX4: "PX4", wire.MAV_AUTOPILOT_ARDUPILOTMEGA: "ArduPilot"}
+
+
+def is_autopilot_heartbeat(msg: Any, src: tuple[int, int], want_system_id: int | None) -> bool:
+    """True when a HEARTBEAT from ``src`` (sysid, compid) is an autopilot we should use."""
+    return (
+        src[1] == wire.MAV_COMP_ID_AUTOPILOT1
+        and msg.autopilot != wire.MAV_AUTOPILOT_INVALID
+        and msg.type not in _NON_AUTOPILOT_TYPES
+        and (want_system_id is None or want_system_id == src[0])
+    )
+
+
+def autopilot_name(autopilot_type: int | None) -> str:
+    """``PX4``, ``ArduPilot`` or ``autopilot type N`` for a HEARTBEAT.autopilot value."""
+    name = _AUTOPILOT_NAMES.get(autopilot_type) if autopilot_type is not None else None
+    return name or f"autopilot type {autopilot_type}"
+
+
+@dataclass(frozen=True, kw_only=True, slots=True)
+class ManagerInformation:
+    """What GIMBAL_MANAGER_INFORMATION (280) told us; ``limits`` None when they were unusable."""
+
+    component_id: int
+    gimbal_device_id: int
+    cap_flags: int
+    limits: AngleLimits | None
+    raw_limits_rad: tuple[float, float, float, float]
+    """``(pitch_min, pitch_max, yaw_min, yaw_max)`` as sent, for the warning about unusable ones."""
+
+    @classmethod
+    def from_message(cls, info: Any) -> ManagerInformation:
+        """Read a decoded 280; limits are usable when finite and each min < max."""
+        raw = (float(info.pitch_min), float(info.pitch_max), float(info.yaw_min), float(info.yaw_max))
+        usable = all(math.isfinite(v) for v in raw) and raw[0] < raw[1] and raw[2] < raw[3]
+        limits = (
+            AngleLimits(
+                pitch_min_deg=math.degrees(raw[0]),
+                pitch_max_deg=math.degrees(raw[1]),
+                yaw_min_deg=math.degrees(raw[2]),
+                yaw_max_deg=math.degrees(raw[3]),
+            )
+            if usable
+            else None
+        )
+        return cls(
+            component_id=int(info.get_srcComponent()),
+            gimbal_device_id=int(info.gimbal_device_id),
+            cap_flags=int(info.cap_flags),
+            limits=limits,
+            raw_limits_rad=raw,
+        )
+
+
+def choose_v2_encoder(autopilot_type: int | None, target: SetpointTarget) -> SetpointEncoder:
+    """The gimbal-protocol-v2 setpoint encoder for this autopilot (282 for PX4 and unknown ones, 287 for ArduPilot)."""
+    if autopilot_type == wire.MAV_AUTOPILOT_ARDUPILOTMEGA:
+        return PitchYawEncoder(target)
+    return AttitudeEncoder(target)
+
+
+__all__ = ["ManagerInformation", "autopilot_name", "choose_v2_encoder", "is_autopilot_heartbeat"]
