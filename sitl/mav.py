@@ -3,11 +3,12 @@
 :class:`MavEndpoint` opens a connection by URL (``udpout:host:port``, ``udpin:host:port``,
 ``tcp:host:port``, ``tcpin:host:port``), runs a reader thread that drains the socket continuously
 (pymavlink's UDP socket buffer drops bursts otherwise), counts and logs parse errors (never
-fatal), and sends messages built from :class:`sitl.manager.Outgoing` as any SITL component.
+fatal), and sends messages built from :class:`sitl.messages.Outgoing` as any SITL component.
 Every message in and out goes to the recorder with its decoded fields and raw bytes.
 
-MAVLink 2 is chosen per connection (:func:`speak_mavlink2`), not through pymavlink's ``MAVLINK20``
-environment variable, which only counts if it is set before anything imports ``mavutil``.
+MAVLink 2 is chosen per connection (:func:`uav_tracker.link.wire.speak_mavlink2`, shared with the
+onboard link), not through pymavlink's ``MAVLINK20`` environment variable, which only counts if it
+is set before anything imports ``mavutil``.
 """
 
 from __future__ import annotations
@@ -23,10 +24,10 @@ from dataclasses import dataclass
 from typing import Any
 
 from pymavlink import mavutil
-from pymavlink.dialects.v20 import all as mavlink2
 
 from sitl.messages import Incoming, Outgoing
 from uav_tracker.errors import LinkError
+from uav_tracker.link.wire import speak_mavlink2
 from uav_tracker.recording import NullRecorder, Recorder
 
 log = logging.getLogger(__name__)
@@ -57,20 +58,6 @@ def check_url(url: str) -> tuple[str, str, int]:
     if not 0 <= port <= 65535:
         raise LinkError(f"MAVLink URL {url!r}: port {port} out of range")
     return parts[0], parts[1], port
-
-
-def speak_mavlink2(conn: Any) -> None:
-    """Make a pymavlink connection send and parse MAVLink 2 (the ``all`` dialect, pymavlink's default), robustly.
-
-    ``mavutil`` gives a connection the dialect it loaded at import (v1 unless ``MAVLINK20`` was set
-    first); this binds a v2 protocol object with the same source ids instead, and marks the
-    connection v2 so pymavlink's first-frame auto-switch leaves it alone.
-    """
-    proto = mavlink2.MAVLink(conn, srcSystem=conn.source_system, srcComponent=conn.source_component)
-    proto.robust_parsing = True
-    conn.mav = proto
-    conn.WIRE_PROTOCOL_VERSION = mavlink2.WIRE_PROTOCOL_VERSION
-    conn.first_byte = False
 
 
 def _fields(msg: Any) -> dict[str, Any]:

@@ -299,7 +299,7 @@ class Controller:
             "controller": dataclasses.asdict(self.config),
             "steering": self.steering.run_info(),
             "link": {
-                "protocol": getattr(self.link, "protocol", type(self.link).__name__),
+                "protocol": self.link.protocol or type(self.link).__name__,
                 "limits": dataclasses.asdict(self.link.limits()),
             },
         }

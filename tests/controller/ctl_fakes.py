@@ -46,7 +46,7 @@ class FakeGimbalLink(GimbalLink):
         self._state = LinkState.DISCONNECTED
         self.rates = rates
         self.msg_id = msg_id
-        self.protocol = "fake" if rates else "fake-angles-only"
+        self._protocol = "fake" if rates else "fake-angles-only"
         self.requested: list[Command] = []
         self.sent: list[Command] = []
 
@@ -56,6 +56,10 @@ class FakeGimbalLink(GimbalLink):
     @property
     def state(self) -> LinkState:
         return self._state
+
+    @property
+    def protocol(self) -> str:
+        return self._protocol
 
     def set_state(self, state: LinkState) -> None:
         self._state = state

@@ -11,8 +11,8 @@ import numpy as np
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import all as mavlink2
 
-from sitl.mav import speak_mavlink2
 from sitl.scene import Box, Scene, Target
+from uav_tracker.link.wire import speak_mavlink2
 from uav_tracker.recording import NullRecorder
 
 

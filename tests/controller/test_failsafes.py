@@ -12,11 +12,11 @@ from ctl_sitl import EventRecorder, RefusingPx4, UdpRelay, WalkerScene, free_por
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import all as mavlink2
 
-from sitl.mav import speak_mavlink2
 from sitl.vehicle import SitlConfig, SitlVehicle
 from uav_tracker.errors import GimbalRefusedError, LinkError
 from uav_tracker.link.base import LinkState
 from uav_tracker.link.mavlink import MavlinkGimbalLink, MavlinkLinkConfig
+from uav_tracker.link.wire import speak_mavlink2
 from uav_tracker.types import AngleCommand
 
 OWN = (1, 191)

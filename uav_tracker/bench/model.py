@@ -62,7 +62,7 @@ def run_bench(args: argparse.Namespace) -> dict[str, Any]:
     report["preprocess"] = _time(lambda f: preprocess(f), frame, args.iters, args.warmup)
     for th in args.threads:
         p = OnnxPredictor(onnx_path, threads=th)
-        report["latency"][f"onnxruntime_{th}t"] = _time(p._run, x, args.iters, args.warmup)
+        report["latency"][f"onnxruntime_{th}t"] = _time(p.forward, x, args.iters, args.warmup)
     if not args.no_torch:
         import torch
 

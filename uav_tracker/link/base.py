@@ -65,6 +65,11 @@ class GimbalLink(ABC):
     def send(self, command: Command) -> Sent | None:
         """Send a setpoint; return what was actually sent (after clamping), None when not sent."""
 
+    @property
+    def protocol(self) -> str | None:
+        """The setpoint protocol in use, for logs and the status line (None before connect or if unnamed)."""
+        return None
+
     @abstractmethod
     def disconnect(self) -> None:
         """Release gimbal control and close; idempotent."""

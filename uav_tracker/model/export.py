@@ -101,14 +101,14 @@ def parity_check(
     x = rng.random((random_frames, 3, h, w), dtype=np.float32)
     with torch.no_grad():
         t = model(torch.from_numpy(x)).numpy()
-    o = pred._run(x)
+    o = pred.forward(x)
     rnd = float(np.abs(t - o).max())
     real = None
     if len(real_frames):
         xr = np.concatenate([preprocess(f, size=(w, h)) for f in real_frames])
         with torch.no_grad():
             tr = model(torch.from_numpy(xr)).numpy()
-        real = float(np.abs(tr - pred._run(xr)).max())
+        real = float(np.abs(tr - pred.forward(xr)).max())
     return ParityReport(random_frames, rnd, len(real_frames), real, tolerance)
 
 
