@@ -9,8 +9,9 @@ from sitl.flavours import check_flavour
 from sitl.gimbal import GimbalMode, GimbalParams
 from sitl.mav import check_url
 from sitl.video import parse_video_url
-from uav_tracker.errors import ConfigError, LinkError
+from uav_tracker.errors import ConfigError
 from uav_tracker.geometry.camera import CameraConfig
+from uav_tracker.link.wire import read_signing_key
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -35,12 +36,15 @@ class SitlConfig:
     status_rate_hz: float = 5.0
     """ardupilot's 281 rate; px4 streams 281 at 0.5 Hz unless told otherwise."""
     system_id: int = 1
+    signing_key_path: str | None = None
+    """MAVLink 2 signing key file (32 raw bytes or 64 hex digits): sign everything sent, drop what
+    is not signed with it; None: no signing."""
+    vehicle_yaw_deg: float = 0.0
+    """The hovering vehicle's heading (0 = North): an earth-frame (YAW_LOCK) yaw setpoint is turned
+    into the body frame with it; the camera and the scene are in the body frame."""
 
     def __post_init__(self) -> None:
-        try:
-            check_url(self.mavlink_url)
-        except LinkError as e:
-            raise ConfigError(str(e)) from e
+        check_url(self.mavlink_url)
         check_flavour(self.flavour)
         if self.gimbal not in ("ideal", "realistic"):
             raise ConfigError(f"gimbal must be 'ideal' or 'realistic', got {self.gimbal!r}")
@@ -52,7 +56,9 @@ class SitlConfig:
             raise ConfigError(f"max_frames must be >= 1 or None, got {self.max_frames}")
         if self.video_url is not None:
             parse_video_url(self.video_url)
-        for name in ("initial_pitch_deg", "initial_yaw_deg", "attitude_rate_hz", "status_rate_hz"):
+        if self.signing_key_path is not None:
+            read_signing_key(self.signing_key_path)  # ConfigError naming the file
+        for name in ("initial_pitch_deg", "initial_yaw_deg", "attitude_rate_hz", "status_rate_hz", "vehicle_yaw_deg"):
             if not math.isfinite(getattr(self, name)):
                 raise ConfigError(f"{name} must be finite, got {getattr(self, name)}")
         if not 1 <= self.system_id <= 255:

@@ -19,7 +19,12 @@ flavour. What every flavour shares:
 * DO_MOUNT_CONTROL (205): RETRACT/NEUTRAL/RC_TARGETING/HOME_LOCATION/SYSID_TARGET just set the
   mode; GPS_POINT and MAVLINK_TARGETING go through the flavour's checks; other modes -> FAILED;
 * REQUEST_MESSAGE / SET_MESSAGE_INTERVAL for a message we cannot send get the flavour's
-  ``cannot_send_result``. Non-finite values never reach the attitude.
+  ``cannot_send_result``. Non-finite values never reach the attitude;
+* the yaw frame of a setpoint follows its flags: YAW_LOCK = earth frame (North), turned into the
+  body frame with the vehicle's heading (``ManagerConfig.vehicle_yaw_deg``); without it the yaw
+  is relative to the vehicle. The flags of the latest setpoint are kept (``last_setpoint_flags``);
+* :meth:`GimbalManager.reboot` forgets the control owner, the yaw lock and the stream intervals
+  and restarts ``time_boot_ms`` from 0, as a rebooting autopilot does.
 """
 
 from __future__ import annotations
@@ -33,7 +38,7 @@ from typing import Any
 from sitl import reports
 from sitl.commands import Command, command_ack, refusal_event
 from sitl.flavours import Decision, check_flavour, rules_for
-from sitl.gimbal import AngleSetpoint
+from sitl.gimbal import AngleSetpoint, RateSetpoint
 from sitl.messages import (
     CMD_DO_GIMBAL_MANAGER_CONFIGURE,
     CMD_DO_GIMBAL_MANAGER_PITCHYAW,
@@ -95,9 +100,13 @@ class ManagerConfig:
     camera: CameraAnnouncement = field(default_factory=CameraAnnouncement)
     attitude_rate_hz: float = 10.0
     status_rate_hz: float = 5.0
+    vehicle_yaw_deg: float = 0.0
+    """The vehicle's heading: earth-frame (YAW_LOCK) yaw setpoints are turned into the body frame with it."""
 
     def __post_init__(self) -> None:
         check_flavour(self.flavour)
+        if not math.isfinite(self.vehicle_yaw_deg):
+            raise ConfigError(f"vehicle_yaw_deg must be finite, got {self.vehicle_yaw_deg}")
         if not 1 <= self.system_id <= 255:
             raise ConfigError(f"system_id must be 1..255, got {self.system_id}")
         for name in ("attitude_rate_hz", "status_rate_hz"):
@@ -122,6 +131,9 @@ class GimbalManager:
             self.rules, attitude_rate_hz=config.attitude_rate_hz, status_rate_hz=config.status_rate_hz
         )
         self._warned_ignored: set[int] = set()
+        self._boot_ms = 0
+        self.last_setpoint_flags: int | None = None
+        """GIMBAL_MANAGER_FLAGS of the latest 287 / 282 / 1000 that passed the gating (None before one)."""
 
     # --- streams --------------------------------------------------------------------------
     def stream_interval_s(self, msg_id: int) -> float | None:
@@ -137,12 +149,33 @@ class GimbalManager:
         return FLAG_ROLL_LOCK | FLAG_PITCH_LOCK | (FLAG_YAW_LOCK if self.yaw_lock else 0)
 
     def attitude_status(self, att: AttitudeSample, time_boot_ms: int) -> Outgoing:
-        """GIMBAL_DEVICE_ATTITUDE_STATUS (285) of the given attitude."""
-        return reports.attitude_status(self.rules, att, self._flags(), time_boot_ms)
+        """GIMBAL_DEVICE_ATTITUDE_STATUS (285) of the given attitude (``time_boot_ms``: simulated time)."""
+        return reports.attitude_status(self.rules, att, self._flags(), self._uptime_ms(time_boot_ms))
 
     def manager_status(self, time_boot_ms: int) -> Outgoing:
-        """GIMBAL_MANAGER_STATUS (281) with the control owners."""
-        return reports.manager_status(self.rules, self._flags(), self.primary, time_boot_ms)
+        """GIMBAL_MANAGER_STATUS (281) with the control owners (``time_boot_ms``: simulated time)."""
+        return reports.manager_status(self.rules, self._flags(), self.primary, self._uptime_ms(time_boot_ms))
+
+    # --- reboot ---------------------------------------------------------------------------
+    def _uptime_ms(self, now_ms: int) -> int:
+        """``time_boot_ms`` on the wire: simulated time since the last (simulated) boot."""
+        return max(0, int(now_ms) - self._boot_ms)
+
+    def reboot(self, now_ms: int) -> None:
+        """The autopilot restarted at simulated time ``now_ms``: ``time_boot_ms`` starts again from 0.
+
+        It forgets everything it was told: nobody in primary control, YAW_LOCK off, the mount mode
+        and the stream intervals back to their defaults.
+        """
+        self._boot_ms = int(now_ms)
+        self.primary = (0, 0)
+        self.yaw_lock = False
+        self.mount_mode = MOUNT_MAVLINK_TARGETING
+        self.last_setpoint_flags = None
+        self.streams = StreamIntervals(
+            self.rules, attitude_rate_hz=self.config.attitude_rate_hz, status_rate_hz=self.config.status_rate_hz
+        )
+        self._warned_ignored.clear()
 
     # --- incoming -------------------------------------------------------------------------
     def handle(self, msg: Incoming, now_ms: int, attitude: AttitudeSample) -> Reaction:
@@ -197,6 +230,18 @@ class GimbalManager:
             y = min(max(self.rules.wrap_yaw_deg(yaw), lim.yaw_min_deg), lim.yaw_max_deg)
         return AngleSetpoint(p, y)
 
+    def _body_yaw_deg(self, yaw: float | None) -> float | None:
+        """A yaw setpoint in the body frame: an earth-frame one (YAW_LOCK) less the vehicle's heading.
+
+        GIMBAL_DEVICE_FLAGS_YAW_LOCK (common.xml): "the yaw angle ... relative to North (earth frame),
+        else relative to the vehicle heading"; both autopilots read YAW_LOCK so (PX4
+        ``input_mavlink.cpp``, ArduPilot ``AP_Mount``: ``yaw_is_ef``). With heading 0 the frames agree.
+        """
+        heading = self.config.vehicle_yaw_deg
+        if yaw is None or math.isnan(yaw) or not self.yaw_lock or heading == 0.0:
+            return yaw
+        return (yaw - heading + 180.0) % 360.0 - 180.0
+
     def _apply(self, d: Decision, r: Reaction) -> int:
         """Apply a flavour's decision: the drop, YAW_LOCK, the clamped setpoint; returns the ACK result."""
         if d.dropped is not None:
@@ -204,7 +249,14 @@ class GimbalManager:
         if d.yaw_lock is not None:
             self.yaw_lock = d.yaw_lock
         sp = d.setpoint
-        r.setpoint = self._angles(sp.pitch_deg, sp.yaw_deg) if isinstance(sp, AngleSetpoint) else sp
+        if isinstance(sp, AngleSetpoint):
+            r.setpoint = self._angles(sp.pitch_deg, self._body_yaw_deg(sp.yaw_deg))
+        elif isinstance(sp, RateSetpoint):  # an infinite rate is no rate: that axis stops (as NaN does)
+            r.setpoint = RateSetpoint(
+                *(v if math.isfinite(v) else 0.0 for v in (sp.pitch_rate_deg_s, sp.yaw_rate_deg_s))
+            )
+        else:
+            r.setpoint = sp
         return d.result
 
     # --- commands ---------------------------------------------------------------------------
@@ -240,7 +292,7 @@ class GimbalManager:
                 self.streams.set(msg_id, cmd.p[1]) if msg_id == MSG_GIMBAL_DEVICE_ATTITUDE_STATUS else MAV_RESULT_DENIED
             )
         if msg_id == MSG_GIMBAL_DEVICE_INFORMATION:
-            r.replies.append(reports.device_information(self.rules, self.limits, now_ms))
+            r.replies.append(reports.device_information(self.rules, self.limits, self._uptime_ms(now_ms)))
         elif msg_id == MSG_GIMBAL_DEVICE_ATTITUDE_STATUS:
             r.replies.append(self.attitude_status(att, now_ms))
         elif msg_id == MSG_HEARTBEAT:
@@ -283,15 +335,15 @@ class GimbalManager:
         msg_id = int(cmd.p[0])
         out: Outgoing | None
         if msg_id == MSG_GIMBAL_MANAGER_INFORMATION:
-            out = reports.manager_information(self.rules, self.limits, now_ms)
+            out = reports.manager_information(self.rules, self.limits, self._uptime_ms(now_ms))
         elif msg_id == MSG_GIMBAL_MANAGER_STATUS:
             out = self.manager_status(now_ms)
         elif msg_id == MSG_GIMBAL_DEVICE_INFORMATION:
-            out = reports.device_information(self.rules, self.limits, now_ms)
+            out = reports.device_information(self.rules, self.limits, self._uptime_ms(now_ms))
         elif msg_id == MSG_GIMBAL_DEVICE_ATTITUDE_STATUS:
             out = self.attitude_status(att, now_ms)
         elif msg_id == MSG_CAMERA_INFORMATION:
-            out = reports.camera_information(self.rules, self.config.camera, now_ms)
+            out = reports.camera_information(self.rules, self.config.camera, self._uptime_ms(now_ms))
         elif msg_id == MSG_VIDEO_STREAM_INFORMATION:
             stream_id = int(cmd.p[1]) if is_finite(cmd.p[1]) else 0
             out = reports.video_stream_information(self.config.camera) if stream_id in (0, 1) else None
@@ -339,6 +391,7 @@ class GimbalManager:
                 )
             )
             return self.rules.not_primary_result
+        self.last_setpoint_flags = flags
         if flags & (FLAG_RETRACT | FLAG_NEUTRAL):
             r.setpoint = self._neutral()
             return MAV_RESULT_ACCEPTED
@@ -404,6 +457,7 @@ class GimbalManager:
         f = msg.fields
         flags = int(f["flags"])
         pitch, yaw, prate, yrate = (float(f[k]) for k in ("pitch", "yaw", "pitch_rate", "yaw_rate"))
+        self.last_setpoint_flags = flags
         if flags & (FLAG_RETRACT | FLAG_NEUTRAL):
             r.setpoint = self._neutral()
             return
@@ -416,6 +470,7 @@ class GimbalManager:
         flags = int(f["flags"])
         q = [float(v) for v in f["q"]]
         rates = [float(f[k]) for k in ("angular_velocity_x", "angular_velocity_y", "angular_velocity_z")]
+        self.last_setpoint_flags = flags
         if flags & (FLAG_RETRACT | FLAG_NEUTRAL):
             r.setpoint = self._neutral()
             return

@@ -1,10 +1,24 @@
 """The SITL's MAVLink transport: the only ``sitl`` module that imports pymavlink.
 
 :class:`MavEndpoint` opens a connection by URL (``udpout:host:port``, ``udpin:host:port``,
-``tcp:host:port``, ``tcpin:host:port``), runs a reader thread that drains the socket continuously
-(pymavlink's UDP socket buffer drops bursts otherwise), counts and logs parse errors (never
-fatal), and sends messages built from :class:`sitl.messages.Outgoing` as any SITL component.
-Every message in and out goes to the recorder with its decoded fields and raw bytes.
+``tcp:host:port``, ``tcpin:host:port``, or a serial ``DEVICE[:BAUD]``: a real port or a pty),
+runs a reader thread that drains the socket continuously (pymavlink's UDP socket buffer drops
+bursts otherwise), counts and logs parse errors (never fatal), and sends messages built from
+:class:`sitl.messages.Outgoing` as any SITL component. Every message in and out goes to the
+recorder with its decoded fields and raw bytes.
+
+* URLs are checked by the onboard link's own :func:`uav_tracker.link.wire.parse_url` (one
+  ConfigError naming the URL), so the SITL and the controller accept the same spellings.
+* Each UDP datagram is parsed on its own (:func:`uav_tracker.link.wire.parse_datagram`): a
+  truncated frame in one datagram (a 10-byte header claiming a 255-byte payload) would otherwise
+  hold the parser and swallow the valid commands of the datagrams after it. Serial and TCP are
+  byte streams and are parsed as one.
+* MAVLink 2 signing (``signing_key_path``): every component signs with the one key and the one
+  signing timestamp, and only frames signed with the key are accepted: an unsigned command is
+  dropped (``LinkStats.unsigned_rejected``) and never answered, as PX4 does on every link once
+  signing is on [PX4 docs/en/mavlink/message_signing.md].
+* :meth:`MavEndpoint.mute` takes the endpoint off the air (nothing sent, everything received
+  dropped): how :meth:`sitl.vehicle.SitlVehicle.reboot` simulates a rebooting autopilot.
 
 MAVLink 2 is chosen per connection (:func:`uav_tracker.link.wire.speak_mavlink2`, shared with the
 onboard link), not through pymavlink's ``MAVLINK20`` environment variable, which only counts if it
@@ -27,13 +41,23 @@ from pymavlink import mavutil
 
 from sitl.messages import Incoming, Outgoing
 from uav_tracker.errors import LinkError
-from uav_tracker.link.wire import speak_mavlink2
+from uav_tracker.link.wire import (
+    MavlinkUrl,
+    enable_signing,
+    parse_bytes,
+    parse_url,
+    read_signing_key,
+    resolve_host,
+    share_signing,
+    speak_mavlink2,
+)
 from uav_tracker.recording import NullRecorder, Recorder
 
 log = logging.getLogger(__name__)
 
 URL_SCHEMES = ("udpout", "udpin", "tcp", "tcpin")
 RECV_BUFFER_BYTES = 4 * 1024 * 1024
+DEFAULT_BAUD = 115200
 
 
 @dataclass
@@ -44,20 +68,18 @@ class LinkStats:
     sent: int = 0
     parse_errors: int = 0
     handler_errors: int = 0
+    unsigned_rejected: int = 0
+    """Frames dropped because signing is on and they were unsigned or signed with another key."""
+    muted_dropped: int = 0
+    """Frames dropped in or out while muted (a simulated reboot)."""
 
 
-def check_url(url: str) -> tuple[str, str, int]:
-    """Split and validate ``scheme:host:port``; LinkError naming the URL when it is not one."""
-    parts = url.split(":")
-    if len(parts) != 3 or parts[0] not in URL_SCHEMES:
-        raise LinkError(f"MAVLink URL {url!r}: expected one of {', '.join(s + ':HOST:PORT' for s in URL_SCHEMES)}")
-    try:
-        port = int(parts[2])
-    except ValueError as e:
-        raise LinkError(f"MAVLink URL {url!r}: port {parts[2]!r} is not a number") from e
-    if not 0 <= port <= 65535:
-        raise LinkError(f"MAVLink URL {url!r}: port {port} out of range")
-    return parts[0], parts[1], port
+def check_url(url: str) -> MavlinkUrl:
+    """Check a SITL MAVLink URL (``udpout``/``udpin``/``tcp``/``tcpin``:HOST:PORT or a serial device).
+
+    ConfigError naming the URL when it is not one.
+    """
+    return parse_url(url, schemes=URL_SCHEMES, serial=True)
 
 
 def _fields(msg: Any) -> dict[str, Any]:
@@ -66,10 +88,24 @@ def _fields(msg: Any) -> dict[str, Any]:
     return d
 
 
+def _open(url: MavlinkUrl, system_id: int) -> Any:
+    """A pymavlink connection for a checked URL; LinkError naming it on failure."""
+    if not url.is_serial:
+        resolve_host(url)
+    try:
+        if url.is_serial:
+            return mavutil.mavserial(
+                url.device, baud=url.baud or DEFAULT_BAUD, source_system=system_id, source_component=1
+            )
+        return mavutil.mavlink_connection(url.text, source_system=system_id, source_component=1, autoreconnect=True)
+    except Exception as e:  # OSError, ValueError, pyserial's SerialException
+        raise LinkError(f"cannot open MAVLink {url.text}: {e}") from e
+
+
 class MavEndpoint:
     """One MAVLink connection shared by the SITL's components (one encoder per component id).
 
-    ``on_message(incoming, raw)`` is called on the reader thread for each valid message.
+    ``on_message(incoming)`` is called on the reader thread for each valid message.
     """
 
     def __init__(
@@ -79,30 +115,35 @@ class MavEndpoint:
         system_id: int,
         on_message: Callable[[Incoming], None],
         recorder: Recorder | None = None,
+        signing_key_path: str | None = None,
     ) -> None:
         self.url = url
-        check_url(url)
+        self._url = check_url(url)
         self.system_id = system_id
         self._on_message = on_message
         self._recorder = recorder or NullRecorder()
         self._record = not isinstance(self._recorder, NullRecorder)
+        self._signing_key = read_signing_key(signing_key_path) if signing_key_path is not None else None
         self.stats = LinkStats()
         self._conn: Any = None
         self._encoders: dict[int, Any] = {}
         self._send_lock = threading.Lock()
         self._stop = threading.Event()
+        self._muted = threading.Event()
         self._thread: threading.Thread | None = None
+
+    @property
+    def signing(self) -> bool:
+        """True when MAVLink 2 signing is on (outgoing signed, unsigned incoming dropped)."""
+        return self._signing_key is not None
 
     # --- lifecycle ----------------------------------------------------------------------
     def open(self) -> None:
-        """Open the socket and start the reader thread; LinkError naming the URL on failure."""
-        try:
-            self._conn = mavutil.mavlink_connection(
-                self.url, source_system=self.system_id, source_component=1, autoreconnect=True
-            )
-        except (OSError, ValueError) as e:
-            raise LinkError(f"cannot open MAVLink {self.url}: {e}") from e
+        """Open the socket (or serial port) and start the reader thread; LinkError naming the URL on failure."""
+        self._conn = _open(self._url, self.system_id)
         speak_mavlink2(self._conn)
+        if self._signing_key is not None:
+            enable_signing(self._conn, self._signing_key)
         port = getattr(self._conn, "port", None)
         if isinstance(port, socket.socket) and port.type == socket.SOCK_DGRAM:
             with contextlib.suppress(OSError):
@@ -118,9 +159,20 @@ class MavEndpoint:
             self._thread.join(timeout=2.0)
             self._thread = None
         if self._conn is not None:
-            with contextlib.suppress(OSError):
+            with contextlib.suppress(Exception):  # a pty whose other end is gone raises on close
                 self._conn.close()
             self._conn = None
+
+    def mute(self, muted: bool) -> None:
+        """Off the air (True): nothing is sent and everything received is dropped; False: back on."""
+        if muted:
+            self._muted.set()
+        else:
+            self._muted.clear()
+
+    @property
+    def muted(self) -> bool:
+        return self._muted.is_set()
 
     @property
     def local_port(self) -> int | None:
@@ -138,6 +190,7 @@ class MavEndpoint:
         enc = self._encoders.get(component)
         if enc is None:
             enc = type(self._conn.mav)(self._conn, srcSystem=self.system_id, srcComponent=component)
+            share_signing(self._conn, enc)  # one key, one timestamp for every component
             self._encoders[component] = enc
         return enc
 
@@ -145,6 +198,9 @@ class MavEndpoint:
         """Encode and send one message as component ``out.src_component``; errors are logged."""
         conn = self._conn
         if conn is None:
+            return
+        if self._muted.is_set():
+            self.stats.muted_dropped += 1
             return
         try:
             with self._send_lock:
@@ -162,6 +218,7 @@ class MavEndpoint:
 
     # --- receiving ----------------------------------------------------------------------
     def _reader(self) -> None:
+        datagram = self._url.is_datagram
         while not self._stop.is_set():
             conn = self._conn
             if conn is None:
@@ -172,44 +229,49 @@ class MavEndpoint:
                 if not ready:
                     continue
                 data = conn.recv(65536)
-            except (OSError, ValueError) as e:
+            except Exception as e:  # OSError, ValueError, pyserial's SerialException
                 if self._stop.is_set():
                     return
                 log.debug("MAVLink recv on %s: %s", self.url, e)
                 time.sleep(0.05)
                 continue
             if not data:
+                if not datagram:  # readable but empty: a TCP peer closed, a pty's other end hung up
+                    self._stop.wait(0.05)
                 continue
-            self._parse(data if isinstance(data, bytes | bytearray) else bytes(data, "latin-1"))
+            self._parse(data if isinstance(data, bytes | bytearray) else bytes(data, "latin-1"), datagram=datagram)
 
-    def _parse(self, data: bytes) -> None:
-        conn = self._conn
-        try:
-            msgs = conn.mav.parse_buffer(data) or []
-        except Exception as e:  # pymavlink raises MAVError and others on hostile input
-            self.stats.parse_errors += 1
-            log.warning("MAVLink parse error on %s (%d so far): %s", self.url, self.stats.parse_errors, e)
-            conn.mav.buf = bytearray()
-            conn.mav.buf_index = 0
-            return
-        for msg in msgs:
-            mtype = msg.get_type()
-            if mtype == "BAD_DATA":
-                self.stats.parse_errors += 1
-                if self.stats.parse_errors <= 10 or self.stats.parse_errors % 100 == 0:
+    def _parse(self, data: bytes, *, datagram: bool = True) -> None:
+        """Handle one datagram (parsed on its own) or the next chunk of a stream."""
+        for msg in parse_bytes(self._conn.mav, data, datagram=datagram):
+            self._dispatch(msg)
+
+    def _dispatch(self, msg: Any) -> None:
+        mtype = msg.get_type()
+        if mtype == "BAD_DATA":
+            reason = str(getattr(msg, "reason", "?"))
+            if self._signing_key is not None and "signature" in reason.lower():
+                self.stats.unsigned_rejected += 1
+                if self.stats.unsigned_rejected <= 3 or self.stats.unsigned_rejected % 100 == 0:
                     log.warning(
-                        "MAVLink bad data on %s (%d so far): %s",
+                        "MAVLink on %s: dropped a frame not signed with our key (%d so far)",
                         self.url,
-                        self.stats.parse_errors,
-                        getattr(msg, "reason", "?"),
+                        self.stats.unsigned_rejected,
                     )
-                continue
-            self.stats.received += 1
-            try:
-                fields = _fields(msg)
-                if self._record:
-                    self._recorder.record_mavlink(time.monotonic_ns(), "in", mtype, fields, bytes(msg.get_msgbuf()))
-                self._on_message(Incoming(mtype, msg.get_srcSystem(), msg.get_srcComponent(), fields))
-            except Exception:
-                self.stats.handler_errors += 1
-                log.exception("SITL failed to handle %s", mtype)
+                return
+            self.stats.parse_errors += 1
+            if self.stats.parse_errors <= 10 or self.stats.parse_errors % 100 == 0:
+                log.warning("MAVLink bad data on %s (%d so far): %s", self.url, self.stats.parse_errors, reason)
+            return
+        if self._muted.is_set():
+            self.stats.muted_dropped += 1
+            return
+        self.stats.received += 1
+        try:
+            fields = _fields(msg)
+            if self._record:
+                self._recorder.record_mavlink(time.monotonic_ns(), "in", mtype, fields, bytes(msg.get_msgbuf()))
+            self._on_message(Incoming(mtype, msg.get_srcSystem(), msg.get_srcComponent(), fields))
+        except Exception:
+            self.stats.handler_errors += 1
+            log.exception("SITL failed to handle %s", mtype)

@@ -20,6 +20,12 @@ Lock-step (``lockstep=True``), for each frame ``k``:
 
 After the last frame (scene end or ``max_frames``) the feed ends. Free-running
 (``lockstep=False``): frames at ``scene.fps * speed`` on a monotonic timer, to the video stream.
+
+A frame the scene cannot produce (a corrupt or missing image file: :class:`DataError`) is skipped
+and counted in :attr:`SitlVehicle.bad_frames`: nothing is rendered, no frame goes to the feed or the
+stream (so lock-step stays one frame -> one setpoint), the metrics leave it out, and a warning
+goes to the log (also in ``/sitl/metrics`` as ``bad_frames``). Any other failure stops the frame
+loop; :attr:`SitlVehicle.error` then says why, and callers must not report the metrics as complete.
 """
 
 from __future__ import annotations
@@ -28,6 +34,7 @@ import logging
 import math
 import threading
 import time
+from collections import OrderedDict
 from dataclasses import asdict, replace
 from typing import Any
 
@@ -49,7 +56,7 @@ from sitl.messages import (
 from sitl.reports import CameraAnnouncement
 from sitl.scene import Scene
 from sitl.video import MjpegStreamer
-from uav_tracker.errors import ConfigError
+from uav_tracker.errors import ConfigError, DataError
 from uav_tracker.geometry.camera import VirtualCamera
 from uav_tracker.geometry.truth import ViewTruth, view_truth
 from uav_tracker.metrics import MonitoringMetrics, MonitoringResult
@@ -59,6 +66,8 @@ from uav_tracker.types import AngleLimits, Frame, GimbalAttitude
 log = logging.getLogger(__name__)
 
 HEARTBEAT_INTERVAL_S = 1.0
+TRUTH_FRAMES_KEPT = 1024
+"""Ground truth kept for :meth:`SitlVehicle.truth` (the latest frames: a long run must not grow)."""
 
 
 class SitlVehicle:
@@ -98,13 +107,18 @@ class SitlVehicle:
                 ),
                 attitude_rate_hz=cfg.attitude_rate_hz,
                 status_rate_hz=cfg.status_rate_hz,
+                vehicle_yaw_deg=cfg.vehicle_yaw_deg,
             )
         )
         self.metrics = MonitoringMetrics()
         self.frames_delivered = 0
         self.lockstep_timeouts = 0
         self.unknown_messages = 0
-        self._truths: dict[int, ViewTruth] = {}
+        self.bad_frames = 0
+        """Frames skipped because the scene could not produce them (corrupt image file)."""
+        self.error: str | None = None
+        """Why the frame loop stopped early (None: it ran to the end or was stopped)."""
+        self._truths: OrderedDict[int, ViewTruth] = OrderedDict()
         self._lock = threading.RLock()
         self._answer_cond = threading.Condition(self._lock)
         self._answers = 0
@@ -115,7 +129,11 @@ class SitlVehicle:
         self._feed = LockstepFeed() if cfg.lockstep else None
         self._video: MjpegStreamer | None = None
         self._mav = MavEndpoint(
-            cfg.mavlink_url, system_id=cfg.system_id, on_message=self._on_message, recorder=self.recorder
+            cfg.mavlink_url,
+            system_id=cfg.system_id,
+            on_message=self._on_message,
+            recorder=self.recorder,
+            signing_key_path=cfg.signing_key_path,
         )
         self._threads: list[threading.Thread] = []
         self._started = False
@@ -141,6 +159,38 @@ class SitlVehicle:
             t = threading.Thread(target=target, name=name, daemon=True)
             t.start()
             self._threads.append(t)
+
+    def reboot(self, down_s: float = 2.0) -> None:
+        """Simulate an autopilot reboot: off the air for ``down_s``, then back with a new boot.
+
+        Down: no heartbeats, no streams, nothing answered. Back: ``time_boot_ms`` from 0, nobody in
+        primary control, default stream intervals (:meth:`sitl.manager.GimbalManager.reboot`). The
+        gimbal holds its attitude and the frames go on. Returns at once; :attr:`rebooting` is True
+        while it is down.
+        """
+        if not (math.isfinite(down_s) and down_s >= 0):
+            raise ConfigError(f"reboot down_s must be >= 0, got {down_s}")
+        self._mav.mute(True)
+        self.recorder.record_event(time.monotonic_ns(), "warning", f"SITL autopilot rebooting ({down_s:g} s down)")
+
+        def come_back() -> None:
+            if self._stop.wait(down_s):
+                return
+            with self._lock:
+                self.manager.reboot(self._now_ms())
+            # a message built before the reboot (threads send outside the lock) dies while still muted
+            if self._stop.wait(0.05):
+                return
+            self._mav.mute(False)
+            self.recorder.record_event(time.monotonic_ns(), "info", "SITL autopilot back after a reboot")
+
+        t = threading.Thread(target=come_back, name="sitl-reboot", daemon=True)
+        t.start()
+
+    @property
+    def rebooting(self) -> bool:
+        """True while a simulated reboot keeps the autopilot off the air."""
+        return self._mav.muted
 
     def lockstep_feed(self) -> LockstepFeed:
         """The in-process frame source of lock-step mode."""
@@ -176,7 +226,7 @@ class SitlVehicle:
             return self.metrics.result()
 
     def truth(self, frame_index: int) -> ViewTruth:
-        """Ground truth of a delivered frame; IndexError for a frame not delivered."""
+        """Ground truth of a delivered frame (one of the last :data:`TRUTH_FRAMES_KEPT`); IndexError otherwise."""
         with self._lock:
             try:
                 return self._truths[frame_index]
@@ -301,6 +351,7 @@ class SitlVehicle:
             log.exception("SITL stream thread failed")
 
     def _frame_loop(self) -> None:
+        k = 0
         try:
             for k in range(self.frame_count):
                 if self._stop.is_set():
@@ -312,18 +363,30 @@ class SitlVehicle:
                     if wait > 0 and self._stop.wait(wait):
                         break
                 self._deliver(k, t_ms)
-        except Exception:
-            log.exception("SITL frame loop failed")
-            self.recorder.record_event(time.monotonic_ns(), "error", "SITL frame loop failed")
+        except Exception as e:
+            self.error = f"SITL frame loop failed at frame {k}: {type(e).__name__}: {e}"
+            log.exception("SITL frame loop failed at frame %d", k)
+            self.recorder.record_event(time.monotonic_ns(), "error", self.error)
         finally:
             if self._feed is not None:
                 self._feed.end()
             self._finished.set()
+            bad = f", {self.bad_frames} bad frames skipped" if self.bad_frames else ""
             self.recorder.record_event(
                 time.monotonic_ns(),
-                "info",
-                f"SITL finished after {self.frames_delivered} frames: {self.result().as_dict()}",
+                "error" if self.error else "info",
+                f"SITL {'stopped' if self.error else 'finished'} after {self.frames_delivered} frames{bad}: "
+                f"{self.result().as_dict()}",
             )
+
+    def _skip_bad_frame(self, k: int, error: DataError) -> None:
+        """Frame ``k`` cannot be rendered (its image does not decode): count it, say so, deliver nothing."""
+        with self._lock:
+            self.bad_frames += 1
+            n = self.bad_frames
+        text = f"frame {k} skipped ({n} so far): {error}"
+        log.warning(text)
+        self.recorder.record_event(time.monotonic_ns(), "warning", text)
 
     def _deliver(self, k: int, t_ms: int) -> None:
         with self._lock:
@@ -332,14 +395,20 @@ class SitlVehicle:
             pitch, yaw = self.gimbal.pitch_deg, self.gimbal.yaw_deg
             status = self.manager.attitude_status(self._sample(), t_ms)
         self._mav.send(status)
-        image = self.camera.render_scene(self.scene, k, pitch, yaw)  # only the window is drawn / cropped
+        try:
+            image = self.camera.render_scene(self.scene, k, pitch, yaw)  # only the window is drawn / cropped
+        except DataError as e:
+            self._skip_bad_frame(k, e)
+            return
         window = self.camera.window(pitch, yaw)
         targets = self.scene.targets(k)
         truth = view_truth(targets, window)
         with self._lock:
             self.metrics.update(truth.count, truth.centroid_distance_px)
             self._truths[k] = truth
-            running = self.metrics.result().as_dict()
+            while len(self._truths) > TRUTH_FRAMES_KEPT:
+                self._truths.popitem(last=False)
+            running: dict[str, Any] = {**self.metrics.result().as_dict(), "bad_frames": self.bad_frames}
         t_ns = time.monotonic_ns()
         self.recorder.record_truth(t_ns, self._truth_record(k, truth, targets, pitch, yaw, running))
         self.recorder.record_frame(t_ns, k, image)

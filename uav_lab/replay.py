@@ -5,6 +5,10 @@ speaking MAVLink to ``udpout:127.0.0.1:PORT``), connects a :class:`MavlinkGimbal
 ``udpin:127.0.0.1:PORT``, and runs the :class:`Controller` on the SITL's lock-step feed until the
 scene ends. It returns the paper's three monitoring metrics, the frame count and the loop's
 frames per second. Every steering method starts from the same initial camera position.
+
+Frames the scene cannot produce (a corrupt image file) are skipped by the SITL and counted in
+``bad_frames``; the metrics are over the other ``frames``. A SITL that stops early for any other
+reason, or does not finish, raises :class:`SimulationError`: partial metrics are never returned as a run.
 """
 
 from __future__ import annotations
@@ -21,18 +25,23 @@ import numpy as np
 from sitl.flavours import FLAVOUR_NAMES
 from sitl.scene import Scene
 from uav_tracker.controller import Controller, ControllerConfig, ControllerStats
-from uav_tracker.errors import ConfigError
+from uav_tracker.errors import ConfigError, UavTrackerError
 from uav_tracker.geometry.camera import CameraConfig
 from uav_tracker.link.mavlink import PROTOCOLS, MavlinkGimbalLink, MavlinkLinkConfig
+from uav_tracker.perception.methods import DETECTOR_METHODS, DetectorMethodConfig, detector_steering
 from uav_tracker.recording import Direction, Level, NullRecorder, Recorder, StepRecord, TruthRecord
 from uav_tracker.steering import OracleSteering, StaticSteering, SteeringMethod
 
 log = logging.getLogger(__name__)
 
-METHODS = ("c3net", "oracle", "static")
+METHODS = ("c3net", "hog", "tinyyolo", "oracle", "static")
 FLAVOURS = FLAVOUR_NAMES
 GIMBALS = ("ideal", "realistic")
-JSON_KEYS = ("avg_targets_in_fov", "monitoring_time", "avg_centroid_distance_px", "frames", "fps")
+JSON_KEYS = ("avg_targets_in_fov", "monitoring_time", "avg_centroid_distance_px", "frames", "fps", "bad_frames")
+
+
+class SimulationError(UavTrackerError):
+    """A simulated run (``replay``, ``sitl``) did not run to the end of the scene (the message says where and why)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -74,9 +83,18 @@ SteeringFactory = Callable[[Any], SteeringMethod]
 
 
 def steering_factory(
-    method: str, *, model: str | None = None, backend: str = "onnx", threads: int = 1
+    method: str,
+    *,
+    model: str | None = None,
+    backend: str = "onnx",
+    threads: int = 1,
+    detectors: DetectorMethodConfig | None = None,
 ) -> SteeringFactory:
-    """The factory for a ``--method`` name: ``c3net`` (the model), ``oracle`` (ground truth), ``static``."""
+    """The factory for a ``--method`` name.
+
+    ``c3net`` (the model), ``hog`` / ``tinyyolo`` (detector + SORT, :mod:`uav_tracker.perception`;
+    ``detectors`` says where the YOLO files are), ``oracle`` (ground truth), ``static``.
+    """
     if method == "oracle":
         return lambda sitl: OracleSteering(lambda k: sitl.truth(k).label)
     if method == "static":
@@ -86,6 +104,14 @@ def steering_factory(
 
         steering = C3NetSteering.from_path(model, backend=backend, threads=threads)  # load once, fail early
         return lambda sitl: steering
+    if method in DETECTOR_METHODS:
+        detector = detector_steering(method, detectors or DetectorMethodConfig())  # load once, fail early
+
+        def fresh(sitl: Any) -> SteeringMethod:
+            detector.reset()  # the factory is reused across runs: no tracks carried between them
+            return detector
+
+        return fresh
     raise ConfigError(f"method must be one of {METHODS}, got {method!r}")
 
 
@@ -189,18 +215,27 @@ def run_replay(
         t0 = time.perf_counter()
         stats = controller.run(on_step=on_step)
         elapsed_s = time.perf_counter() - t0
-        if not sitl.wait_finished(config.finish_timeout_s):
-            log.warning("the SITL did not finish within %.0f s", config.finish_timeout_s)
+        finished = sitl.wait_finished(config.finish_timeout_s)
         result = sitl.result()
     finally:
         link.disconnect()
         sitl.stop()
+    done = f"{result.frames} of {sitl.frame_count} frames"
+    if sitl.error is not None:
+        raise SimulationError(f"{getattr(scene, 'name', 'scene')}: {sitl.error} ({done} rendered; no metrics reported)")
+    if not finished:
+        raise SimulationError(
+            f"{getattr(scene, 'name', 'scene')}: the SITL did not finish within {config.finish_timeout_s:.0f} s "
+            f"({done} rendered; no metrics reported)"
+        )
     out: dict[str, Any] = {
         "avg_targets_in_fov": result.avg_targets_in_fov,
         "monitoring_time": result.monitoring_time,
         "avg_centroid_distance_px": result.avg_centroid_distance_px,
         "frames": result.frames,
         "fps": stats.frames / elapsed_s if elapsed_s > 0 else 0.0,
+        "bad_frames": sitl.bad_frames,
+        "scene_frames": sitl.frame_count,
         "method": getattr(steering, "name", "?"),
         "protocol": link.protocol,
         "flavour": config.flavour,
@@ -210,5 +245,7 @@ def run_replay(
         "frames_skipped": stats.frames_skipped,
         "holds": stats.holds,
         "not_sent": stats.not_sent,
+        "source_dropped": feed.stats.frames_dropped,
+        "lockstep_timeouts": sitl.lockstep_timeouts,
     }
     return out

@@ -13,6 +13,15 @@ One :meth:`Controller.step` per frame, in lock-step with the source:
    lock-step simulator always advances; the link returns what it put on the wire (:class:`Sent`);
 6. the step (with its :class:`StepOutcome`) and its per-stage latencies go to the recorder.
 
+Between frames (:meth:`Controller.run`):
+
+* frames the source could not decode and skipped (its ``stats.decode_errors``) are counted in
+  ``frames_skipped`` (the status line) and reported as a rate-limited warning event;
+* a video stall -- no frame for ``read_timeout_s`` -- is not a frozen command stream: every read
+  timeout sends a hold (the last setpoint; zero rates in rate mode, so a rate-controlled gimbal
+  stops), the stall is reported once (event, ``stats.stalled_s``, ``on_stall``), and when frames
+  come back the smoothing history and the rate mode's frame interval start afresh.
+
 No ``if sim:`` here: the SITL and real hardware sit behind the same two seams.
 """
 
@@ -100,11 +109,21 @@ class ControllerStats:
     frames: int = 0
     setpoints_sent: int = 0
     frames_skipped: int = 0
-    """Frames that could not be used (FrameError): counted, a hold was sent."""
+    """Frames that could not be used: those the source could not decode (``source_skipped``: no step)
+    and those the step found unusable (FrameError: a hold was sent)."""
+    source_skipped: int = 0
+    """Of ``frames_skipped``: frames the source dropped because they did not decode (or returned as no
+    :class:`Frame` at all): no step, no setpoint."""
     holds: int = 0
     """Steps where the model gave no usable output (NaN/ModelError) and the last setpoint was held."""
     not_sent: int = 0
     """Steps where the link refused to send (lost, no control) or nothing was known to hold."""
+    stalls: int = 0
+    """Times the video stopped for ``read_timeout_s`` or longer."""
+    stall_holds: int = 0
+    """Holds sent while the video was stalled (one per read timeout)."""
+    stalled_s: float = 0.0
+    """How long the current stall has lasted (0 while frames flow)."""
     started_ns: int = 0
     last_step: StepRecord | None = None
     last_state: LinkState | None = None
@@ -116,8 +135,31 @@ class ControllerStats:
         return self.frames / max((time.monotonic_ns() - self.started_ns) / 1e9, 1e-9)
 
 
+def _is_int(v: object) -> bool:
+    return isinstance(v, int | np.integer) and not isinstance(v, bool)
+
+
+def _frame_time_s(frame: Frame) -> float | None:
+    """The frame's capture time in seconds (simulated when it has one), None when its times are not ints."""
+    sim = frame.sim_time_ms
+    if sim is not None:
+        return int(sim) / 1000.0 if _is_int(sim) else None
+    return int(frame.t_ns) / 1e9 if _is_int(frame.t_ns) else None
+
+
 def validate_frame(frame: Frame) -> None:
-    """Raise FrameError unless the image is a non-empty BGR uint8 ``HxWx3`` array."""
+    """Raise FrameError unless the image is a non-empty BGR uint8 ``HxWx3`` array and the times are ints.
+
+    ``index`` and ``t_ns`` must be ints >= 0, ``sim_time_ms`` None or an int >= 0 (a garbage frame
+    from a broken source is skipped, not a crash).
+    """
+    for name in ("index", "t_ns"):
+        v = getattr(frame, name)
+        if not (_is_int(v) and v >= 0):
+            raise FrameError(f"frame {frame.index!r}: {name} {v!r} is not an int >= 0")
+    sim = frame.sim_time_ms
+    if sim is not None and not (_is_int(sim) and sim >= 0):
+        raise FrameError(f"frame {frame.index}: sim_time_ms {sim!r} is not None or an int >= 0")
     img = frame.image
     if not isinstance(img, np.ndarray):
         raise FrameError(f"frame {frame.index}: image is {type(img).__name__}, not a numpy array")
@@ -170,6 +212,10 @@ class Controller:
         """The last angle setpoint the link sent (a rate sent over v2 leaves it unchanged)."""
         self._last_frame_s: float | None = None
         self._warn = _RateLimitedLog(self.config.error_log_interval_s)
+        self._source_errors_seen = self._source_decode_errors()
+        self._last_read_ns: int | None = None
+        """When the last frame arrived (monotonic ns), for the stall report."""
+        self._stall_since_ns: int | None = None
 
     # --- one frame ----------------------------------------------------------------------
     def step(self, frame: Frame) -> StepRecord:
@@ -181,8 +227,9 @@ class Controller:
         latency: dict[str, float] = {}
         self._track_state()
 
-        if frame.sim_time_ms is not None:
-            att = self.link.wait_attitude(frame.sim_time_ms, cfg.attitude_sync_timeout_s) or self.link.attitude()
+        sync_ms = frame.sim_time_ms
+        if sync_ms is not None and _is_int(sync_ms):
+            att = self.link.wait_attitude(int(sync_ms), cfg.attitude_sync_timeout_s) or self.link.attitude()
         else:
             att = self.link.attitude()
         t1 = time.perf_counter_ns()
@@ -190,6 +237,7 @@ class Controller:
 
         raw: Displacement | None = None
         outcome = StepOutcome.STEERED
+        frame_ok = True
         try:
             validate_frame(frame)
             raw = self.steering.predict(frame)
@@ -200,6 +248,7 @@ class Controller:
             self._warn("frame", f"frame skipped: {e}", self.recorder)
             raw = None
             outcome = StepOutcome.SKIPPED
+            frame_ok = False
         except ModelError as e:
             self.stats.holds += 1
             self._warn("model", f"holding the gimbal: {e}", self.recorder)
@@ -212,11 +261,12 @@ class Controller:
         else:
             latency["infer"] = (t2 - t1) / 1e6
 
-        frame_s = frame.sim_time_ms / 1000.0 if frame.sim_time_ms is not None else frame.t_ns / 1e9
         dt_s = cfg.nominal_frame_period_s
-        if self._last_frame_s is not None and frame_s > self._last_frame_s:
-            dt_s = frame_s - self._last_frame_s
-        self._last_frame_s = frame_s
+        frame_s = _frame_time_s(frame)
+        if frame_s is not None:  # garbage times (a broken source) leave the frame interval alone
+            if self._last_frame_s is not None and frame_s > self._last_frame_s:
+                dt_s = frame_s - self._last_frame_s
+            self._last_frame_s = frame_s
 
         smoothed: Displacement | None = None
         command: Command | None
@@ -246,7 +296,7 @@ class Controller:
             self.stats.not_sent += 1
             outcome = StepOutcome.NOT_SENT
         record = StepRecord(
-            frame_index=frame.index,
+            frame_index=int(frame.index) if _is_int(frame.index) else -1,
             raw_x=raw.x if raw is not None else _NAN,
             raw_y=raw.y if raw is not None else _NAN,
             smoothed_x=smoothed.x if smoothed is not None else _NAN,
@@ -264,7 +314,7 @@ class Controller:
         self.stats.last_step = record
         now_ns = time.monotonic_ns()
         self.recorder.record_step(now_ns, record)
-        if cfg.record_frames and isinstance(frame.image, np.ndarray):
+        if cfg.record_frames and frame_ok:  # an unusable frame is no image to encode
             self.recorder.record_frame(frame.t_ns, frame.index, frame.image)
         return record
 
@@ -324,8 +374,13 @@ class Controller:
         max_frames: int | None = None,
         stop_event: threading.Event | None = None,
         on_step: Callable[[StepRecord, ControllerStats], None] | None = None,
+        on_stall: Callable[[ControllerStats], None] | None = None,
     ) -> ControllerStats:
-        """Step over frames until the source ends, ``max_frames`` were processed or ``stop_event`` is set."""
+        """Step over frames until the source ends, ``max_frames`` were processed or ``stop_event`` is set.
+
+        ``on_step`` is called after every step, ``on_stall`` after every read that timed out while the
+        video is stalled (each one sent a hold where the link could).
+        """
         processed = 0
         while not (stop_event is not None and stop_event.is_set()):
             if max_frames is not None and processed >= max_frames:
@@ -333,15 +388,97 @@ class Controller:
             try:
                 frame = self.source.read(self.config.read_timeout_s)
             except SourceError:
+                self._count_source_skips()
                 if self.source.ended:
                     break
                 raise
+            self._count_source_skips()
             if frame is None:
                 if self.source.ended:
                     break
+                if self._stalled() and on_stall is not None:
+                    on_stall(self.stats)
                 continue
+            if not isinstance(frame, Frame):  # a broken source: not even a frame to step on
+                self.stats.frames_skipped += 1
+                self.stats.source_skipped += 1
+                self._warn("source", f"the video source returned a {type(frame).__name__}, not a Frame", self.recorder)
+                continue
+            self._frame_arrived()
             record = self.step(frame)
             processed += 1
             if on_step is not None:
                 on_step(record, self.stats)
+        self._report_totals()
         return self.stats
+
+    # --- between frames -----------------------------------------------------------------
+    def _source_decode_errors(self) -> int:
+        stats = getattr(self.source, "stats", None)
+        return int(getattr(stats, "decode_errors", 0))
+
+    def _count_source_skips(self) -> None:
+        """Count (and report) the frames the source skipped since the last read because they did not decode."""
+        total = self._source_decode_errors()
+        new = total - self._source_errors_seen
+        if new <= 0:
+            return
+        self._source_errors_seen = total
+        self.stats.frames_skipped += new
+        self.stats.source_skipped += new
+        detail = getattr(self.source, "last_error", None)
+        self._warn(
+            "source",
+            f"the video source skipped {new} frame{'s' if new != 1 else ''} that did not decode ({total} in all)"
+            + (f": {detail}" if detail else ""),
+            self.recorder,
+        )
+
+    def _report_totals(self) -> None:
+        """At the end of a run that skipped frames or stalled: the totals, once (the warnings were rate-limited)."""
+        st = self.stats
+        if not (st.frames_skipped or st.stalls):
+            return
+        text = (
+            f"run ended after {st.frames} frames: {st.frames_skipped} skipped ({st.source_skipped} did not "
+            f"decode), {st.holds} holds, {st.stalls} video stalls ({st.stall_holds} holds while stalled)"
+        )
+        log.info(text)
+        self.recorder.record_event(time.monotonic_ns(), "info", text)
+
+    def _stalled(self) -> bool:
+        """No frame within ``read_timeout_s``: report the stall once and send a hold; True while stalled.
+
+        Before the first frame nothing has stalled (the camera is starting) and nothing is sent. The
+        hold goes out only where the link sends (not while it is lost or another system has control).
+        """
+        if self._last_read_ns is None:
+            return False
+        now = time.monotonic_ns()
+        if self._stall_since_ns is None:
+            self._stall_since_ns = self._last_read_ns
+            self.stats.stalls += 1
+            text = (
+                f"video stalled: no frame for {(now - self._last_read_ns) / 1e9:.1f} s after frame "
+                f"{self.stats.last_step.frame_index if self.stats.last_step else '?'}; holding the gimbal"
+            )
+            log.warning(text)
+            self.recorder.record_event(now, "warning", text)
+        self.stats.stalled_s = (now - self._stall_since_ns) / 1e9
+        command = self._hold_command(self.link.attitude())
+        if command is not None and self.link.send(command) is not None:
+            self.stats.stall_holds += 1
+        return True
+
+    def _frame_arrived(self) -> None:
+        """A frame came: end a stall (report it; the smoothing and the frame interval start afresh)."""
+        now = time.monotonic_ns()
+        if self._stall_since_ns is not None:
+            text = f"video resumed after {(now - self._stall_since_ns) / 1e9:.1f} s; smoothing reset"
+            log.warning(text)
+            self.recorder.record_event(now, "info", text)
+            self._stall_since_ns = None
+            self.stats.stalled_s = 0.0
+            self.reset()
+            self._last_frame_s = None  # rate mode: not dt = the whole stall
+        self._last_read_ns = now

@@ -100,11 +100,30 @@ def parse_mot_gt(path: Path, frame_count: int) -> dict[int, list[Target]]:
     )
 
 
+def _first_readable(images: list[Path]) -> np.ndarray:
+    """The first image that decodes (it sets the frame size); DataError naming the first file if none does.
+
+    A corrupt file is a bad frame, skipped by whoever renders it (:class:`sitl.vehicle.SitlVehicle`),
+    even when it is the first one.
+    """
+    errors: list[DataError] = []
+    for path in images:
+        try:
+            return read_image(path)
+        except DataError as e:
+            errors.append(e)
+    first = errors[0] if errors else "no image files"
+    raise DataError(f"{first} (and no other image of the {len(images)} decodes)")
+
+
 class ImageSequenceScene(Scene):
     """Annotated frames stored as one image file each, sorted by name.
 
     The base of the MOT, PETS XML and VisDrone loaders, which differ only in how they find the
     files and parse the annotations.
+
+    A file that does not decode raises :class:`DataError` from :meth:`frame` (naming it) when that
+    frame is asked for; the frame size comes from the first file that decodes.
 
     Decoded frames are cached; read in order, the next frames are decoded ahead on a background
     thread (OpenCV releases the GIL while decoding), so a consumer working on frame ``i`` overlaps
@@ -115,7 +134,7 @@ class ImageSequenceScene(Scene):
         self.name = name
         self._images = images
         self._targets = targets
-        first = read_image(self._images[0])
+        first = _first_readable(self._images)
         self._size = (int(first.shape[1]), int(first.shape[0]))
         self._fps = fps
         self._cache: OrderedDict[int, np.ndarray] = OrderedDict()

@@ -123,8 +123,16 @@ def test_replay_json_via_the_cli(capsys):
     rc = cli_main(["replay", "synthetic", "--frames", "20", "--method", "oracle", "--json", "--no-progress"])
     assert rc == 0
     out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    assert list(out) == ["avg_targets_in_fov", "monitoring_time", "avg_centroid_distance_px", "frames", "fps"]
+    assert list(out) == [
+        "avg_targets_in_fov",
+        "monitoring_time",
+        "avg_centroid_distance_px",
+        "frames",
+        "fps",
+        "bad_frames",
+    ]
     assert out["frames"] == 20 and out["fps"] > 0 and 0 <= out["monitoring_time"] <= 100
+    assert out["bad_frames"] == 0
 
 
 def _shipped_model():

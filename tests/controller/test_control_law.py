@@ -62,3 +62,24 @@ def test_holds_keep_the_target():
 def test_rate_law_rejects_a_bad_max_rate(rate):
     with pytest.raises(ConfigError, match="max_rate_deg_s"):
         RateLaw(fov=FOV, max_rate_deg_s=rate)
+
+
+EDGE = AngleLimits(pitch_min_deg=-90, pitch_max_deg=30, yaw_min_deg=-45, yaw_max_deg=45)
+
+
+@pytest.mark.parametrize(
+    ("base", "d", "axis"),
+    [
+        (AngleCommand(pitch_deg=0.0, yaw_deg=45.0), Displacement(1.0, 0.0), "yaw"),  # at yaw max, target further right
+        (AngleCommand(pitch_deg=0.0, yaw_deg=-45.0), Displacement(-1.0, 0.0), "yaw"),  # at yaw min, further left
+        (AngleCommand(pitch_deg=30.0, yaw_deg=0.0), Displacement(0.0, -1.0), "pitch"),  # at pitch max, further up
+        (AngleCommand(pitch_deg=-90.0, yaw_deg=0.0), Displacement(0.0, 1.0), "pitch"),  # at pitch min, further down
+    ],
+)
+def test_rate_law_at_a_limit_commands_no_rate_into_it(base, d, axis):
+    # the rate is towards the *clamped* setpoint: at a limit, pushing further means 0, not max rate
+    # (nothing downstream clamps a rate: the link and the gimbal manager clamp angles only)
+    cmd = RateLaw(fov=FOV, max_rate_deg_s=90.0).command(d, base, EDGE, dt_s=1 / 30)
+    assert isinstance(cmd, RateCommand)
+    assert cmd.yaw_rate_deg_s == 0.0 and cmd.pitch_rate_deg_s == 0.0, axis
+    assert cmd.target == base

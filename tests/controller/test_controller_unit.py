@@ -251,3 +251,14 @@ def test_run_info_holds_the_whole_control_law():
         "limits": {"pitch_min_deg": -80, "pitch_max_deg": 20, "yaw_min_deg": -170, "yaw_max_deg": 170},
     }
     json.dumps(info)  # a flight log can store it as it is
+
+
+def test_rate_mode_at_yaw_max_with_full_displacement_commands_zero_rate():
+    # the gimbal already at the yaw limit and the target at the right edge: the step must send a zero
+    # yaw rate (a rate is not clamped again by the link, unlike an angle)
+    lim = AngleLimits(pitch_min_deg=-30, pitch_max_deg=30, yaw_min_deg=-45, yaw_max_deg=45)
+    link = FakeGimbalLink(limits=lim, attitude=GimbalAttitude(pitch_deg=0.0, yaw_deg=45.0, time_boot_ms=100))
+    ctl, _ = make(ScriptedSteering([Displacement(1.0, 0.0)]), link=link, wma_k=1, mode="rate", max_rate_deg_s=90.0)
+    rec = ctl.step(Frame(image=np.zeros((240, 320, 3), np.uint8), t_ns=1, index=0, sim_time_ms=100))
+    assert rec.commanded_yaw_rate_deg_s == 0.0 and rec.commanded_pitch_rate_deg_s == 0.0
+    assert isinstance(link.sent[-1], RateCommand) and link.sent[-1].yaw_rate_deg_s == 0.0

@@ -11,43 +11,13 @@ import sys
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-import numpy as np
 import pytest
 
-from sitl.scene import Scene, Target
 from sitl.vehicle import SitlConfig, SitlVehicle
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "controller"))
 
-
-class FlatScene(Scene):
-    """768x576 grey frames without targets: room for the 320x240 camera window to pan and tilt."""
-
-    name = "flat"
-
-    def __init__(self, frames: int = 100_000) -> None:
-        self._n = frames
-        self._img = np.full((576, 768, 3), 90, np.uint8)
-
-    @property
-    def frame_count(self) -> int:
-        return self._n
-
-    @property
-    def fps(self) -> float:
-        return 10.0
-
-    @property
-    def frame_size(self) -> tuple[int, int]:
-        return (768, 576)
-
-    def frame(self, index: int) -> np.ndarray:
-        self._check_index(index)
-        return self._img
-
-    def targets(self, index: int) -> tuple[Target, ...]:
-        self._check_index(index)
-        return ()
+from link_peers import FlatScene
 
 
 def free_udp_port() -> int:

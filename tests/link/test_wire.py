@@ -136,3 +136,20 @@ def test_an_unopenable_url_is_a_link_error_naming_it(tmp_path):
     url = str(tmp_path / "no-such-serial-device")
     with pytest.raises(LinkError, match=re.escape(f"{url}: cannot open the MAVLink connection")):
         open_connection(url, system_id=1, component_id=191)
+
+
+def test_datagrams_are_parsed_on_their_own_streams_keep_a_frame_split_across_reads():
+    from uav_tracker.link.wire import parse_bytes, parse_datagram
+
+    sender = mavlink2_protocol(system_id=1, component_id=1)
+    frame = bytes(sender.command_ack_encode(512, 0, 0, 0, 1, 191).pack(sender))
+    truncated = bytes([0xFD, 0xFF, 0, 0, 0, 1, 1, 0, 0, 0])
+    parser = mavlink2_protocol(system_id=9, component_id=9)
+    assert parse_datagram(parser, truncated) == []
+    (ack,) = parse_datagram(parser, frame)  # not swallowed by the 255 bytes the header claimed
+    assert ack.get_type() == "COMMAND_ACK" and ack.command == 512
+    stream = mavlink2_protocol(system_id=9, component_id=9)
+    assert parse_bytes(stream, frame[:7], datagram=False) == []  # a serial read that ends mid-frame
+    (ack,) = parse_bytes(stream, frame[7:], datagram=False)
+    assert ack.get_type() == "COMMAND_ACK"
+    assert all(m.get_type() == "BAD_DATA" for m in parse_datagram(parser, b"\x01\x02garbage"))  # never raises

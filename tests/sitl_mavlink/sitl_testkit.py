@@ -123,12 +123,19 @@ class MavClient:
     def wait_connected(self, timeout_s: float = 10.0) -> None:
         self.wait_for(lambda m: m.get_type() == "HEARTBEAT" and m.get_srcComponent() == 1, timeout_s)
 
-    def command_long(self, command: int, *params: float, target_component: int = 1, target_system: int = 1) -> Any:
+    def command_long(
+        self,
+        command: int,
+        *params: float,
+        target_component: int = 1,
+        target_system: int = 1,
+        timeout_s: float = 10.0,
+    ) -> Any:
         """Send COMMAND_LONG and return its COMMAND_ACK."""
         p = [*params, *[0.0] * (7 - len(params))]
         start = self.mark()
         self.mav.command_long_send(target_system, target_component, command, 0, *p)
-        return self.wait_ack(command, start)
+        return self.wait_ack(command, start, timeout_s=timeout_s)
 
     def command_int(self, command: int, p1: float, p2: float, p3: float, p4: float, x: int, y: int, z: float) -> Any:
         start = self.mark()

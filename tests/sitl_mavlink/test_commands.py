@@ -127,9 +127,17 @@ def test_282_set_attitude(sitl_factory, flavour):
     sitl, client = sitl_factory(flavour=flavour)
     q = list(quaternion_from_euler_deg(0, -7, 9).wxyz())
     if flavour == "px4":
+        assert client.command_long(511, 285, 20_000).result == 0  # 285 at 50 Hz: each one steps the gimbal
         # Not primary yet: PX4 silently drops 282.
         client.mav.gimbal_manager_set_attitude_send(1, 1, 8, 0, q, NAN, NAN, NAN)
         assert client.command_long(31999).result == UNSUPPORTED  # round trip: the 282 was processed
+        # Read the attitude only once the gimbal has been stepped past the 282 (the second 285 after
+        # the round trip was built after it): a setpoint the flavour wrongly took would show here.
+        is_285 = lambda m: m.get_type() == "GIMBAL_DEVICE_ATTITUDE_STATUS"  # noqa: E731
+        first = client.wait_for(is_285, start=client.mark())
+        second = client.wait_for(lambda m: is_285(m) and m.time_boot_ms > first.time_boot_ms, start=client.mark())
+        _, pitch, yaw = euler_deg_from_quaternion(second.q)
+        assert near(pitch, 0.0) and near(yaw, 0.0), (pitch, yaw)
         assert near(sitl.attitude.pitch_deg, 0.0) and near(sitl.attitude.yaw_deg, 0.0)
         take_control(client, flavour)
     client.mav.gimbal_manager_set_attitude_send(1, 1, 12, 0, q, NAN, NAN, NAN)

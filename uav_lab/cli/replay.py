@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 from typing import Any
 
 from uav_lab.cli._scene_args import add_scene_arguments, add_vehicle_arguments, scene_spec_from_args
@@ -27,6 +28,9 @@ def _add_scene_arguments(p: argparse.ArgumentParser) -> None:
             action.help = "replay at most N frames (default: the whole scene; synthetic: its length, 600)"
 
 
+DEFAULT_YOLO_DIR = Path(__file__).resolve().parents[2].parent / "shared" / "models" / "yolov3-tiny"
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "replay",
@@ -34,7 +38,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Start the SITL (autopilot + gimbal manager + virtual camera) on a scene and the "
         "controller, connected over real MAVLink/UDP on 127.0.0.1 in lock-step, run the whole scene and "
         "print the paper's monitoring metrics: average targets in the field of view, monitoring time "
-        "[% of frames with a target] and average centroid distance [px], with frames and frames/s.",
+        "[% of frames with a target] and average centroid distance [px], with frames and frames/s. "
+        "Frames whose image does not decode are skipped and counted (bad_frames); the metrics leave them out.",
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -42,10 +47,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_vehicle_arguments(p)
     p.add_argument(
         "--method",
-        choices=("c3net", "oracle", "static"),
+        choices=("c3net", "hog", "tinyyolo", "oracle", "static"),
         default="c3net",
-        help="steering: c3net (default), oracle (true centroid) or static (camera never moves)",
+        help="steering: c3net (default), hog / tinyyolo (detector + SORT baselines), oracle (true centroid) "
+        "or static (camera never moves)",
     )
+    p.add_argument("--yolo-dir", default=str(DEFAULT_YOLO_DIR),
+                   help="tinyyolo: folder with yolov3-tiny.cfg + yolov3-tiny.weights (default: ../shared/models)")
     add_controller_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
@@ -68,7 +76,12 @@ def main(args: argparse.Namespace) -> int:
         camera=camera,
         controller=_controller_config(args, camera),
     )
-    factory = steering_factory(args.method, model=args.model, backend=args.backend, threads=args.threads)
+    from uav_tracker.perception.methods import DetectorMethodConfig
+
+    detectors = DetectorMethodConfig(yolo_dir=Path(args.yolo_dir))
+    factory = steering_factory(
+        args.method, model=args.model, backend=args.backend, threads=args.threads, detectors=detectors
+    )
     scene = open_scene(scene_spec_from_args(args))
     recorder = open_log(args)
     total = scene.frame_count if args.frames is None else min(args.frames, scene.frame_count)
@@ -95,7 +108,9 @@ def main(args: argparse.Namespace) -> int:
     print(f"targets in FoV   {result['avg_targets_in_fov']:.2f}")
     print(f"monitoring time  {result['monitoring_time']:.1f} %")
     print(f"centroid dist.   {'n/a' if dist is None else f'{dist:.1f} px'}")
-    print(f"frames           {result['frames']}")
+    bad = result["bad_frames"]
+    skipped = f" (+{bad} bad frame{'s' if bad != 1 else ''} skipped, see the log)" if bad else ""
+    print(f"frames           {result['frames']}{skipped}")
     print(f"fps              {result['fps']:.1f}")
     return 0
 

@@ -16,6 +16,8 @@ EPILOG = """examples:
   uav-tracker sitl synthetic --mavlink udpout:127.0.0.1:14550 --video http://127.0.0.1:5600/video.mjpg
   uav-tracker sitl ../shared/data/PETS2009/S2L2 --mavlink udpin:0.0.0.0:14550 --flavour px4 --gimbal realistic
   uav-tracker sitl synthetic --mavlink tcpin:127.0.0.1:5760 --speed 2 --frames 300 --json --log logs/sitl.mcap
+  uav-tracker sitl synthetic --mavlink udpout:127.0.0.1:14550 --flavour px4 --signing-key ~/.mavlink.key
+  uav-tracker sitl synthetic --mavlink /dev/ttyUSB0:921600     # a serial line (or one end of a pty pair)
 
 then point a client at it, e.g. `uav-tracker run --connect udpin:0.0.0.0:14550 --video http://127.0.0.1:5600/video.mjpg`
 (or MAVSDK: add_any_connection("udpin://0.0.0.0:14550")). The SITL streams frames at the scene's frame
@@ -45,7 +47,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--mavlink",
         required=True,
         metavar="URL",
-        help="MAVLink endpoint: udpout:HOST:PORT, udpin:HOST:PORT, tcp:HOST:PORT or tcpin:HOST:PORT",
+        help="MAVLink endpoint: udpout:HOST:PORT, udpin:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT "
+        "or a serial DEVICE[:BAUD]",
     )
     add_vehicle_arguments(p)
     p.add_argument(
@@ -57,6 +60,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--speed", type=float, default=1.0, help="frame rate multiplier (default 1: the scene's rate)")
     p.add_argument("--sysid", type=int, default=1, help="MAVLink system id of the vehicle (default 1)")
+    p.add_argument(
+        "--signing-key",
+        metavar="FILE",
+        default=None,
+        help="MAVLink2 signing key (32 bytes or 64 hex): sign everything, drop unsigned messages "
+        "(give the client the same key: `run --signing-key FILE`)",
+    )
     p.add_argument("--json", action="store_true", help="print the metrics as one JSON object")
     add_log_arguments(p)
     p.set_defaults(func=main)
@@ -83,6 +93,7 @@ def main(args: argparse.Namespace) -> int:
         speed=args.speed,
         video_url=args.video,
         system_id=args.sysid,
+        signing_key_path=args.signing_key,
     )
     scene = open_scene(spec)
     recorder = open_log(args)
@@ -99,7 +110,8 @@ def main(args: argparse.Namespace) -> int:
             print(
                 f"SITL {cfg.flavour} ({cfg.gimbal} gimbal) on {cfg.mavlink_url}: {sitl.frame_count} frames of "
                 f"{getattr(scene, 'name', 'scene')} at {sitl.fps * cfg.speed:.1f} fps"
-                + (f", video {sitl.video_uri}" if sitl.video_uri else ""),
+                + (f", video {sitl.video_uri}" if sitl.video_uri else "")
+                + (", MAVLink2 signing on" if cfg.signing_key_path else ""),
                 flush=True,
             )
         while not interrupted.is_set() and not sitl.wait_finished(0.2):
@@ -114,16 +126,22 @@ def main(args: argparse.Namespace) -> int:
     report = {
         **result,
         "frames_delivered": sitl.frames_delivered,
+        "bad_frames": sitl.bad_frames,
         "interrupted": interrupted.is_set(),
         "flavour": cfg.flavour,
         "gimbal": cfg.gimbal,
         "dropped": sitl.dropped(),
     }
+    if sitl.error is not None:  # never partial metrics as if complete: a one-line error, exit 2
+        from uav_lab.replay import SimulationError
+
+        raise SimulationError(f"{sitl.error} ({result['frames']} of {sitl.frame_count} frames; no metrics reported)")
     if args.json:
         print(json.dumps(report))
         return 0
     dist = result["avg_centroid_distance_px"]
-    print(f"frames           {result['frames']}{' (interrupted)' if interrupted.is_set() else ''}")
+    bad = f" (+{sitl.bad_frames} bad skipped, see the log)" if sitl.bad_frames else ""
+    print(f"frames           {result['frames']}{bad}{' (interrupted)' if interrupted.is_set() else ''}")
     print(f"targets in FoV   {result['avg_targets_in_fov']:.2f}")
     print(f"monitoring time  {result['monitoring_time']:.1f} %")
     print(f"centroid dist.   {'n/a' if dist is None else f'{dist:.1f} px'}")

@@ -7,6 +7,7 @@ import signal
 import sys
 import threading
 import time
+from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING, Any
 
@@ -17,6 +18,7 @@ from uav_tracker.geometry import FieldOfView, vertical_fov_deg
 
 if TYPE_CHECKING:
     from uav_tracker.controller import ControllerConfig
+    from uav_tracker.steering import SteeringMethod
 
 EPILOG = """examples:
   uav-tracker run --connect udpin:0.0.0.0:14550 --video udp://127.0.0.1:5600
@@ -93,10 +95,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_controller_arguments(p)
     p.add_argument(
         "--method",
-        choices=("c3net", "static"),
+        choices=("c3net", "hog", "tinyyolo", "static"),
         default="c3net",
-        help="steering: c3net (default) or static (hold the gimbal: a link check)",
+        help="steering: c3net (default), hog / tinyyolo (detector + SORT baselines; tinyyolo needs --yolo-dir "
+        "or --yolo-cfg + --yolo-weights) or static (hold the gimbal: a link check)",
     )
+    p.add_argument("--yolo-dir", default=None, help="tinyyolo: folder with yolov3-tiny.cfg + yolov3-tiny.weights")
+    p.add_argument("--yolo-cfg", default=None, help="tinyyolo: the cfg file (overrides --yolo-dir's)")
+    p.add_argument("--yolo-weights", default=None, help="tinyyolo: the weights file (overrides --yolo-dir's)")
     p.add_argument("--signing-key", metavar="FILE", default=None, help="MAVLink2 signing key (32 bytes or 64 hex)")
     p.add_argument("--system-id", type=int, default=1, help="our MAVLink system id (default 1, the vehicle's)")
     p.add_argument("--component-id", type=int, default=191, help="our MAVLink component id (default 191)")
@@ -115,7 +121,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 class StatusLine:
-    """The one-line status on stderr, a few times a second."""
+    """The one-line status on stderr, a few times a second (and while the video is stalled: :meth:`stalled`).
+
+    ``skipped`` counts every frame that could not be used, the ones the source could not decode included.
+    """
 
     def __init__(self, link: Any, interval_s: float = 0.25, stream: Any = None) -> None:
         self.link = link
@@ -138,6 +147,15 @@ class StatusLine:
         self.stream.write(line)
         self.stream.flush()
 
+    def stalled(self, stats: Any) -> None:
+        """The video has stalled: say so (the controller is sending holds), whatever the interval."""
+        line = (
+            f"\rvideo stalled {stats.stalled_s:5.1f} s: holding | link {self.link.state.value} | "
+            f"frames {stats.frames} skipped {stats.frames_skipped} holds {stats.holds}   "
+        )
+        self.stream.write(line)
+        self.stream.flush()
+
     def finish(self) -> None:
         self.stream.write("\n")
         self.stream.flush()
@@ -147,7 +165,6 @@ def main(args: argparse.Namespace) -> int:
     from uav_tracker.controller import Controller
     from uav_tracker.link.mavlink import MavlinkGimbalLink, MavlinkLinkConfig
     from uav_tracker.sources import open_source
-    from uav_tracker.steering import C3NetSteering, StaticSteering
 
     fov_v = args.fov_v if args.fov_v is not None else vertical_fov_deg(args.fov_h, (4, 3))
     fov = FieldOfView(h_deg=args.fov_h, v_deg=fov_v)
@@ -162,11 +179,7 @@ def main(args: argparse.Namespace) -> int:
         signing_key_path=args.signing_key,
         heartbeat_timeout_s=args.heartbeat_timeout,
     )
-    steering = (
-        StaticSteering()
-        if args.method == "static"
-        else C3NetSteering.from_path(args.model, backend=args.backend, threads=args.threads)
-    )
+    steering = _steering(args)
     source = open_source(args.video, loop=args.loop, fps=args.fps)
     recorder = open_log(args)
     stop = threading.Event()
@@ -193,7 +206,12 @@ def main(args: argparse.Namespace) -> int:
         controller = Controller(source, steering, link, config, recorder)
         recorder.record_run_info({"control_law": controller.run_info()})
         status = None if args.quiet else StatusLine(link)
-        controller.run(max_frames=args.max_frames, stop_event=stop, on_step=status)
+        controller.run(
+            max_frames=args.max_frames,
+            stop_event=stop,
+            on_step=status,
+            on_stall=status.stalled if status is not None else None,
+        )
     finally:
         link.disconnect()
         source.close()
@@ -203,3 +221,18 @@ def main(args: argparse.Namespace) -> int:
         for s, handler in previous.items():
             signal.signal(s, handler)
     return 0
+
+
+def _steering(args: argparse.Namespace) -> SteeringMethod:
+    """The ``--method`` steering: C3Net (the model), a detector + SORT baseline, or a static camera."""
+    from uav_tracker.steering import C3NetSteering, StaticSteering
+
+    if args.method == "static":
+        return StaticSteering()
+    if args.method in ("hog", "tinyyolo"):
+        from uav_tracker.perception.methods import DetectorMethodConfig, detector_steering
+
+        paths = {k: Path(v) if v else None for k, v in
+                 (("yolo_dir", args.yolo_dir), ("yolo_cfg", args.yolo_cfg), ("yolo_weights", args.yolo_weights))}
+        return detector_steering(args.method, DetectorMethodConfig(threads=args.threads, **paths))
+    return C3NetSteering.from_path(args.model, backend=args.backend, threads=args.threads)

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 from uav_tracker.errors import ConfigError
+from uav_tracker.link.wire import parse_url
 from uav_tracker.types import AngleLimits
 
 ProtocolChoice = Literal["auto", "v2", "legacy"]
@@ -20,6 +21,8 @@ class MavlinkLinkConfig:
     ``system_id``/``component_id`` are ours: an onboard computer shares the vehicle's sysid (1) and
     uses MAV_COMP_ID_ONBOARD_COMPUTER (191). ``protocol``: ``auto`` picks v2 and falls back to legacy
     mount control when the manager does not answer or refuses; ``v2`` refuses to fall back.
+    ``url`` is checked here (:func:`uav_tracker.link.wire.parse_url`): a bad scheme, host or port is
+    one ConfigError naming the URL, before anything opens.
     """
 
     url: str
@@ -30,6 +33,7 @@ class MavlinkLinkConfig:
     """Autopilot sysid to use; None = the first autopilot heard."""
     heartbeat_interval_s: float = 1.0
     heartbeat_timeout_s: float = 1.0
+    """No autopilot HEARTBEAT for this long -> LOST (PX4 and ArduPilot heartbeat at 1 Hz)."""
     command_timeout_s: float = 0.5
     retries: int = 3
     attitude_rate_hz: float = 20.0
@@ -41,8 +45,7 @@ class MavlinkLinkConfig:
     """Take primary control again when the manager reports nobody holds it (after we yielded)."""
 
     def __post_init__(self) -> None:
-        if not self.url or not isinstance(self.url, str):
-            raise ConfigError(f"MAVLink URL must be a non-empty string, got {self.url!r}")
+        parse_url(self.url)
         if self.protocol not in PROTOCOLS:
             raise ConfigError(f"protocol must be one of {PROTOCOLS}, got {self.protocol!r}")
         for name in ("system_id", "component_id"):

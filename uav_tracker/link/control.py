@@ -6,9 +6,18 @@ id fields (``-3`` = "release", ``-1`` = "leave the secondary as it is"), and fol
 GIMBAL_MANAGER_STATUS (281), which names the current primary controller:
 
 * it names us -> control is confirmed (and ours again if we had yielded);
-* it names nobody (0/0) after we yielded -> take it back (``reclaim_control``);
 * it names another system while we held it -> yield: no setpoints until it is ours again, as the
-  protocol asks of a secondary controller (a pilot's RC or a GCS took the gimbal).
+  protocol asks of a secondary controller (a pilot's RC or a GCS took the gimbal);
+* it names nobody (0/0) while we held it -> control was *released* under us: another system sent
+  DO_GIMBAL_MANAGER_CONFIGURE 0/0, or the manager restarted. What that means depends on the
+  autopilot (:func:`uav_tracker.link.discovery.setpoints_need_control`): PX4 silently drops 282
+  from anyone but the primary controller, so the link is in NO_CONTROL until it takes control
+  back; ArduPilot does not gate setpoints, so the link keeps steering;
+* it names nobody after we yielded -> take it back (``reclaim_control``).
+
+Only the GIMBAL_MANAGER_STATUS of the manager the link talks to counts (its sysid *and* compid):
+the link filters by sender before :meth:`PrimaryControl.observe` sees an owner, so a status from
+any other component (or a spoofed one) never moves control.
 
 :meth:`PrimaryControl.observe` is the pure part (owner + link state -> :class:`ControlChange`); the
 link applies the change under its lock. The commands go through the link's :class:`CommandChannel`.
@@ -37,6 +46,7 @@ class ControlChange(Enum):
     REGAINED = "regained"  # it names us again while we had yielded: READY
     FREE = "free"  # nobody holds it while we had yielded: take it back
     TAKEN = "taken"  # another system took it while we held it: yield (NO_CONTROL)
+    RELEASED = "released"  # nobody holds it any more while we held it: take it back (NO_CONTROL where gated)
 
 
 class PrimaryControl:
@@ -77,12 +87,17 @@ class PrimaryControl:
         if owner == self.own_id:
             self.confirmed = True
             return ControlChange.REGAINED if state is LinkState.NO_CONTROL else ControlChange.NONE
-        if owner == NOBODY:
-            return ControlChange.FREE if state is LinkState.NO_CONTROL and self._reclaim else ControlChange.NONE
-        if state is LinkState.READY and self.confirmed:
+        if state is LinkState.READY and self.confirmed:  # we held it: a status naming us came before
             self.confirmed = False
-            return ControlChange.TAKEN
+            return ControlChange.RELEASED if owner == NOBODY else ControlChange.TAKEN
+        if owner == NOBODY and state is LinkState.NO_CONTROL and self._reclaim:
+            return ControlChange.FREE
         return ControlChange.NONE
+
+    @property
+    def reclaim(self) -> bool:
+        """Whether control is taken back when nobody holds it (``MavlinkLinkConfig.reclaim_control``)."""
+        return self._reclaim
 
     def take(self, manager: SetpointTarget) -> str | None:
         """Send 1001 taking primary control; None when accepted, else the refusal reason."""

@@ -10,7 +10,11 @@ Pure functions over decoded messages (no sockets), used by the link while it con
 * :func:`choose_v2_encoder` -- PX4 (``src/modules/gimbal``, ``input_mavlink.cpp``) takes
   GIMBAL_MANAGER_SET_ATTITUDE (282) and never sees SET_PITCHYAW (287): ``mavlink_receiver`` has no
   case for it. ArduPilot (``libraries/AP_Mount``) accepts both; 287 is the simpler one there. Any
-  other autopilot gets 282, which both major managers accept.
+  other autopilot gets 282, which both major managers accept;
+* :func:`setpoints_need_control` -- whether the manager drops setpoints from anyone but its
+  primary controller: PX4 does (``input_mavlink.cpp``: 282 from a non-primary sender is dropped,
+  1000 gets DENIED), ArduPilot does not (1001 is only stored and reported, PR #23737). An unknown
+  autopilot is assumed to gate, as the protocol says a manager should.
 """
 
 from __future__ import annotations
@@ -85,4 +89,15 @@ def choose_v2_encoder(autopilot_type: int | None, target: SetpointTarget) -> Set
     return AttitudeEncoder(target)
 
 
-__all__ = ["ManagerInformation", "autopilot_name", "choose_v2_encoder", "is_autopilot_heartbeat"]
+def setpoints_need_control(autopilot_type: int | None) -> bool:
+    """True when the autopilot's gimbal manager ignores setpoints unless we hold primary control."""
+    return autopilot_type != wire.MAV_AUTOPILOT_ARDUPILOTMEGA
+
+
+__all__ = [
+    "ManagerInformation",
+    "autopilot_name",
+    "choose_v2_encoder",
+    "is_autopilot_heartbeat",
+    "setpoints_need_control",
+]

@@ -6,8 +6,11 @@
   ``udpout:HOST:PORT``, ``tcp:HOST:PORT``, serial ``DEVICE[:BAUD]``), speaks MAVLink 2 (optionally
   signed) and heartbeats at 1 Hz as an onboard computer (``MAV_TYPE_ONBOARD_CONTROLLER``, compid
   191 by default);
+* checks the URL when configured (:func:`uav_tracker.link.wire.parse_url`: one ConfigError naming
+  it) and resolves its host when opened (LinkError), so a bad URL fails at once, in the caller;
 * runs one **reader thread** that blocks on the socket and feeds condition variables (attitude,
-  acks, awaited messages), and one **supervisor thread** paced by a monotonic timer that sends the
+  acks, awaited messages), parsing each UDP datagram on its own (a truncated frame never swallows
+  the next datagram's), and one **supervisor thread** paced by a monotonic timer that sends the
   heartbeat, detects heartbeat loss and re-acquires the gimbal when the autopilot returns;
 * discovers the autopilot (HEARTBEAT from compid 1) and its gimbal manager (REQUEST_MESSAGE 280
   for the limits and the device id; SET_MESSAGE_INTERVAL for 285 and 281), then picks the setpoint
@@ -17,8 +20,13 @@
   MAV_CMD_DO_MOUNT_CONTROL (205, degrees, MAV_MOUNT_MODE_MAVLINK_TARGETING);
 * failsafes: no heartbeat for ``heartbeat_timeout_s`` -> LOST (no commands) until it returns;
   another system taking primary control (281, :mod:`uav_tracker.link.control`) -> NO_CONTROL
-  (yield); an ack DENIED/FAILED -> :class:`GimbalRefusedError` with the reason, or
-  (``protocol="auto"``) the legacy fallback;
+  (yield); control released under us (281 naming nobody) -> NO_CONTROL where the autopilot gates
+  setpoints (PX4), then taken back (``reclaim_control``, at most once a second); the autopilot
+  rebooting (281's ``time_boot_ms`` going back, or heartbeats stopping and returning) -> streams
+  re-requested and control re-taken; an ack DENIED/FAILED -> :class:`GimbalRefusedError` with the
+  reason, or (``protocol="auto"``) the legacy fallback;
+* takes control information (281) only from the gimbal manager it talks to (its sysid and compid)
+  and attitudes (285) only from that manager or its gimbal device, never from any other sender;
 * releases control (1001 with -3) on :meth:`disconnect`.
 
 Every message in and out goes to ``recorder.record_mavlink``; link events to ``record_event``.
@@ -27,6 +35,7 @@ Every message in and out goes to ``recorder.record_mavlink``; link events to ``r
 from __future__ import annotations
 
 import contextlib
+import functools
 import logging
 import math
 import os
@@ -49,12 +58,20 @@ from uav_tracker.link.discovery import (
     autopilot_name,
     choose_v2_encoder,
     is_autopilot_heartbeat,
+    setpoints_need_control,
 )
 from uav_tracker.link.encoders import MountControlEncoder, SetpointEncoder, SetpointTarget
 from uav_tracker.recording import Level, NullRecorder, Recorder
 from uav_tracker.types import AngleLimits, Command, GimbalAttitude, Sent
 
 log = logging.getLogger(__name__)
+
+RECLAIM_INTERVAL_S = 1.0
+"""Take control back at most this often (a manager that keeps refusing is not flooded with 1001)."""
+REBOOT_BACKSTEP_MS = 1000
+"""GIMBAL_MANAGER_STATUS.time_boot_ms going back by more than this: the autopilot rebooted."""
+GIMBAL_COMPIDS = frozenset({154, 171, 172, 173, 174, 175})
+"""MAV_COMP_ID_GIMBAL, GIMBAL2..6: where a MAVLink gimbal device sends its 285 from."""
 
 
 @dataclass
@@ -112,7 +129,14 @@ class MavlinkGimbalLink(GimbalLink):
         self._msg_count: dict[int, int] = {}
         self._last_msg: dict[int, Any] = {}
         self._recovery_pending = False
-        self._reclaim_pending = False
+        self._recovery_why: tuple[Level, str] = ("info", "")
+        self._reclaim_due: float | None = None  # monotonic time of the next reclaim
+        self._last_reclaim = -math.inf  # monotonic time the latest reclaim started
+        self._status_boot_ms: int | None = None  # time_boot_ms of the manager's latest 281
+        self._autopilot_signed = False
+        self._releasing = False  # disconnect() is releasing control
+        self._gated = True  # the manager drops setpoints unless we hold primary control
+        self._last_read_error = ""
         self._last_async_warn_ns = 0
         self._worker: threading.Thread | None = None
         # set by discovery
@@ -195,6 +219,7 @@ class MavlinkGimbalLink(GimbalLink):
             wire.enable_signing(conn, key)
             self._event("info", f"MAVLink2 signing on (key {cfg.signing_key_path})")
         self._conn = conn
+        self._releasing = False
         self._stop.clear()
         self._wake_r, self._wake_w = os.pipe()
         for name, target in (("mavlink-reader", self._reader_loop), ("mavlink-supervisor", self._supervisor_loop)):
@@ -234,6 +259,7 @@ class MavlinkGimbalLink(GimbalLink):
         with self._cond:
             state = self._state
             owner = self._control.owner
+            self._releasing = True  # the 281 that follows our release is not control lost
         if self._encoder is not None and self._encoder.needs_primary_control:
             if state is LinkState.READY or (state is LinkState.NO_CONTROL and owner == self.config.own_id):
                 self._control.release(self._manager, retries=min(self.config.retries, 1))
@@ -266,6 +292,11 @@ class MavlinkGimbalLink(GimbalLink):
             return
         if info is None:
             msg = f"{cfg.url}: no gimbal manager answered REQUEST_MESSAGE(GIMBAL_MANAGER_INFORMATION)"
+            if self._autopilot_signed and cfg.signing_key_path is None:
+                raise LinkError(
+                    msg + " (the autopilot signs its messages: MAVLink2 signing is on there and it ignores "
+                    "our unsigned commands; pass the same key with --signing-key)"
+                )
             if cfg.protocol == "v2":
                 raise LinkError(msg)
             self._use_legacy(msg + "; falling back to legacy DO_MOUNT_CONTROL")
@@ -285,6 +316,7 @@ class MavlinkGimbalLink(GimbalLink):
 
     def _use(self, encoder: SetpointEncoder) -> None:
         self._encoder = encoder
+        self._gated = encoder.needs_primary_control and setpoints_need_control(self._autopilot_type)
         self._set_state(
             LinkState.READY, "info", f"gimbal control ready: protocol {encoder.protocol}, limits {self._limits}"
         )
@@ -372,26 +404,31 @@ class MavlinkGimbalLink(GimbalLink):
     def _reader_loop(self) -> None:
         conn = self._conn
         fds = [conn.fd, self._wake_r] if conn.fd is not None else [self._wake_r]
+        datagram = wire.is_datagram_connection(conn)
         while not self._stop.is_set():
             try:
-                msg = conn.recv_msg()
+                msgs = wire.read_messages(conn, datagram=datagram)
             except Exception as e:  # a closed socket or a broken serial port
                 if self._stop.is_set():
                     return
-                log.warning("MAVLink read failed on %s: %s", self.config.url, e)
-                msg = None
-                self._stop.wait(0.1)
-            if msg is None:
+                if str(e) != self._last_read_error:  # once per distinct error, not 10 times a second
+                    self._last_read_error = str(e)
+                    log.warning("MAVLink read failed on %s: %s", self.config.url, e)
+                self._stop.wait(0.5)
+                continue
+            self._last_read_error = ""
+            if not msgs:
                 try:
                     select.select(fds, [], [], 1.0)
                 except (OSError, ValueError):
                     if self._stop.is_set():
                         return
                 continue
-            try:
-                self._handle(msg)
-            except Exception:  # never let one odd message kill the link
-                log.exception("error handling %s", msg.get_type())
+            for msg in msgs:
+                try:
+                    self._handle(msg)
+                except Exception:  # never let one odd message kill the link
+                    log.exception("error handling %s", msg.get_type())
 
     def _handle(self, msg: Any) -> None:
         mtype = msg.get_type()
@@ -414,7 +451,7 @@ class MavlinkGimbalLink(GimbalLink):
         elif mtype == "COMMAND_ACK":
             self._on_ack(msg)
         elif mtype == "GIMBAL_MANAGER_STATUS":
-            self._on_manager_status(msg)
+            self._on_manager_status(msg, src)
         elif mtype == "STATUSTEXT":
             self._commands.note_statustext(str(msg.text))
         with self._cond:
@@ -428,6 +465,7 @@ class MavlinkGimbalLink(GimbalLink):
                 if is_autopilot_heartbeat(msg, src, self.config.target_system):
                     self._autopilot_id = src
                     self._autopilot_type = int(msg.autopilot)
+                    self._autopilot_signed = wire.frame_is_signed(msg)
                     self._last_hb_ns = time.monotonic_ns()
                     self._cond.notify_all()
                 return
@@ -435,11 +473,22 @@ class MavlinkGimbalLink(GimbalLink):
                 return
             self._last_hb_ns = time.monotonic_ns()
             if self._state is LinkState.LOST:
-                self._recovery_pending = True
-                self._wake.set()
+                self._request_recovery_locked("info", f"autopilot HEARTBEAT back on {self.config.url}")
             self._cond.notify_all()
 
+    def _attitude_source_ok(self, src_component: int) -> bool:
+        """285 counts from the manager's component, or from its gimbal device's (a compid > 6)."""
+        manager = self._manager
+        dev = manager.gimbal_device_id
+        if src_component == manager.component_id:
+            return True
+        if dev > 6:
+            return src_component == dev
+        return dev == 0 and src_component in GIMBAL_COMPIDS  # no 280 (legacy): any gimbal component
+
     def _on_attitude(self, msg: Any, src: tuple[int, int]) -> None:
+        if not self._attitude_source_ok(src[1]):
+            return
         dev = self._manager.gimbal_device_id
         gid = int(getattr(msg, "gimbal_device_id", 0) or 0)
         if dev and gid not in (0, dev) and src[1] != dev:
@@ -469,20 +518,35 @@ class MavlinkGimbalLink(GimbalLink):
                 log.warning("gimbal refused a setpoint: %s", reason)
                 self.recorder.record_event(now, "warning", f"gimbal refused a setpoint: {reason}")
 
-    def _on_manager_status(self, msg: Any) -> None:
-        dev = self._manager.gimbal_device_id
+    def _on_manager_status(self, msg: Any, src: tuple[int, int]) -> None:
+        manager = self._manager
+        if src != (manager.system_id, manager.component_id):
+            return  # only the manager we talk to says who is in control (never a spoofer or a bystander)
+        dev = manager.gimbal_device_id
         if dev and msg.gimbal_device_id not in (0, dev):
             return
         owner = (int(msg.primary_control_sysid), int(msg.primary_control_compid))
+        boot_ms = int(msg.time_boot_ms)
         encoder = self._encoder
         with self._cond:
-            steering = encoder is not None and encoder.needs_primary_control
+            steering = encoder is not None and encoder.needs_primary_control and not self._releasing
+            last_boot_ms, self._status_boot_ms = self._status_boot_ms, boot_ms
+            rebooted = (
+                not self._releasing
+                and last_boot_ms is not None
+                and boot_ms + REBOOT_BACKSTEP_MS < last_boot_ms
+                and self._state in (LinkState.READY, LinkState.NO_CONTROL)
+            )
+            if rebooted:
+                self._request_recovery_locked(
+                    "warning",
+                    f"the autopilot rebooted (GIMBAL_MANAGER_STATUS time_boot_ms {last_boot_ms} -> {boot_ms})",
+                )
             change = self._control.observe(owner, self._state, steering=steering)
             if change is ControlChange.REGAINED:
                 self._set_state_locked(LinkState.READY, "info", "primary gimbal control is ours again")
-            elif change is ControlChange.FREE:
-                self._reclaim_pending = True
-                self._wake.set()
+            elif change is ControlChange.FREE and not rebooted:  # a reboot's recovery takes it anyway
+                self._schedule_reclaim_locked()
             elif change is ControlChange.TAKEN:
                 self.stats.control_lost += 1
                 self._set_state_locked(
@@ -490,6 +554,40 @@ class MavlinkGimbalLink(GimbalLink):
                     "warning",
                     f"system {owner[0]}/{owner[1]} took primary gimbal control: yielding (no setpoints)",
                 )
+            elif change is ControlChange.RELEASED:
+                self._on_control_released_locked(rebooted)
+
+    def _on_control_released_locked(self, rebooted: bool) -> None:
+        """281 names nobody while we held control: NO_CONTROL where setpoints are gated, and take it back."""
+        reclaim = self._control.reclaim or rebooted
+        then = "taking it back" if reclaim else "holding (reclaim_control is off)"
+        name = autopilot_name(self._autopilot_type)
+        if self._gated:
+            self.stats.control_lost += 1
+            self._set_state_locked(
+                LinkState.NO_CONTROL,
+                "warning",
+                f"the gimbal manager reports nobody in primary control: {name} drops our setpoints; {then}",
+            )
+        else:
+            self._event(
+                "warning",
+                f"the gimbal manager reports nobody in primary control; {name} does not gate setpoints: "
+                f"still steering, {then}",
+            )
+        if reclaim and not rebooted:
+            self._schedule_reclaim_locked()
+
+    def _schedule_reclaim_locked(self) -> None:
+        due = max(time.monotonic(), self._last_reclaim + RECLAIM_INTERVAL_S)
+        if self._reclaim_due is None or due < self._reclaim_due:
+            self._reclaim_due = due
+        self._wake.set()
+
+    def _request_recovery_locked(self, level: Level, reason: str) -> None:
+        self._recovery_pending = True
+        self._recovery_why = (level, reason)
+        self._wake.set()
 
     def _supervisor_loop(self) -> None:
         cfg = self.config
@@ -508,6 +606,7 @@ class MavlinkGimbalLink(GimbalLink):
                     if age_s > cfg.heartbeat_timeout_s:
                         self.stats.links_lost += 1
                         self._recovery_pending = False
+                        self._reclaim_due = None  # the heartbeat's return re-takes control
                         self._set_state_locked(
                             LinkState.LOST,
                             "warning",
@@ -516,21 +615,37 @@ class MavlinkGimbalLink(GimbalLink):
                     else:
                         deadline = min(deadline, now + cfg.heartbeat_timeout_s - age_s + 0.01)
                 recovery, self._recovery_pending = self._recovery_pending, False
-                reclaim, self._reclaim_pending = self._reclaim_pending, False
-            if recovery:
-                self._start_worker("mavlink-recover", self._recover)
+                why = self._recovery_why
+                reclaim = False
+                if self._reclaim_due is not None:
+                    if now >= self._reclaim_due:
+                        reclaim, self._reclaim_due = True, None
+                    else:
+                        deadline = min(deadline, self._reclaim_due)
+            if recovery and not self._start_worker("mavlink-recover", functools.partial(self._recover, *why)):
+                with self._cond:  # a reclaim is still running: try again shortly
+                    self._request_recovery_locked(*why)
+                deadline = min(deadline, time.monotonic() + 0.1)
             if reclaim:
-                self._start_worker("mavlink-reclaim", self._reclaim)
+                started = self._start_worker("mavlink-reclaim", self._reclaim)
+                with self._cond:
+                    if started:
+                        self._last_reclaim = time.monotonic()
+                    else:  # a recovery is running: try again shortly
+                        self._reclaim_due = time.monotonic() + 0.1
+                if not started:
+                    deadline = min(deadline, time.monotonic() + 0.1)
             self._wake.wait(max(0.0, deadline - time.monotonic()))
             self._wake.clear()
 
-    def _start_worker(self, name: str, fn: Callable[[], None]) -> None:
-        """Run a blocking re-acquisition (acks, retries) off the heartbeat thread, one at a time."""
+    def _start_worker(self, name: str, fn: Callable[[], None]) -> bool:
+        """Run a blocking re-acquisition (acks, retries) off the heartbeat thread, one at a time; False if busy."""
         with self._cond:
             if self._worker is not None and self._worker.is_alive():
-                return
+                return False
             self._worker = threading.Thread(target=fn, name=name, daemon=True)
             self._worker.start()
+            return True
 
     def _send_heartbeat(self) -> None:
         if self._conn is None:
@@ -540,17 +655,22 @@ class MavlinkGimbalLink(GimbalLink):
         )
         self._send_msg(msg)
 
-    def _recover(self) -> None:
-        """The autopilot's heartbeat returned after a loss: re-request streams and retake control."""
-        self._event("info", f"autopilot HEARTBEAT back on {self.config.url}: re-acquiring the gimbal")
+    def _recover(self, level: Level, reason: str) -> None:
+        """The autopilot is back (heartbeat after a loss, or a reboot seen): re-request streams, retake control."""
+        self._event(level, f"{reason}: re-acquiring the gimbal")
         self._set_intervals()
         if self._encoder is not None and self._encoder.needs_primary_control:
             refusal = self._control.take(self._manager)
             if refusal is not None:
-                self._set_state(LinkState.NO_CONTROL, "warning", f"could not retake gimbal control: {refusal}")
+                why = f"could not retake gimbal control: {refusal}"
+                with self._cond:
+                    if self._state is LinkState.NO_CONTROL:
+                        self._event("warning", why)
+                    else:
+                        self._set_state_locked(LinkState.NO_CONTROL, "warning", why)
                 return
         with self._cond:
-            if self._state is LinkState.LOST:
+            if self._state in (LinkState.LOST, LinkState.NO_CONTROL):
                 self._set_state_locked(LinkState.READY, "info", "gimbal control ready again")
 
     def _reclaim(self) -> None:

@@ -1,8 +1,21 @@
 """The MAVLink wire: the only ``uav_tracker`` module that imports pymavlink.
 
-It opens a connection by URL (``udpin:0.0.0.0:14550``, ``udpout:HOST:PORT``, ``tcp:HOST:PORT``,
-serial ``DEVICE[:BAUD]``), makes it speak **MAVLink 2** whatever pymavlink chose at import, turns
-MAVLink 2 signing on from a key file, and names the MAV_* constants the rest of the link uses.
+It checks and opens a connection by URL (:func:`parse_url`: ``udpin:0.0.0.0:14550``,
+``udpout:HOST:PORT``, ``tcp:HOST:PORT``, serial ``DEVICE[:BAUD]``), makes it speak **MAVLink 2**
+whatever pymavlink chose at import, turns MAVLink 2 signing on from a key file, reads what arrives
+(:func:`read_messages`: **each UDP datagram is parsed on its own**, a stream is parsed as one byte
+stream), and names the MAV_* constants the rest of the link uses.
+
+Why a URL is checked before anything opens: pymavlink accepts ``udpout:127.0.0.1:99999`` or an
+unresolvable host and fails later, on the first send, inside whichever thread sends (an
+``OverflowError`` its ``write`` does not catch, or a swallowed ``gaierror``). :func:`parse_url`
+turns every malformed URL into one :class:`~uav_tracker.errors.ConfigError` naming it, and
+:func:`open_connection` resolves the host first (:class:`~uav_tracker.errors.LinkError`).
+
+Why each datagram is parsed on its own: pymavlink's parser keeps a partial frame in its buffer and
+waits for the rest. On a byte stream (serial, TCP) that is right; over UDP a frame never spans two
+datagrams, so one truncated header (10 bytes claiming a 255-byte payload) would swallow the next
+valid frames whole. :func:`parse_datagram` resets the parser before each datagram.
 
 Why MAVLink 2 is set per connection: pymavlink picks its dialect module once, when ``mavutil`` is
 first imported, from the ``MAVLINK20`` environment variable. Setting that variable in our module
@@ -16,7 +29,11 @@ with the same source ids and robust parsing.
 
 from __future__ import annotations
 
+import ipaddress
 import os
+import re
+import socket
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -59,8 +76,93 @@ MAV_MOUNT_MODE_MAVLINK_TARGETING: int = mavlink2.MAV_MOUNT_MODE_MAVLINK_TARGETIN
 GIMBAL_MANAGER_FLAGS_ROLL_LOCK: int = mavlink2.GIMBAL_MANAGER_FLAGS_ROLL_LOCK
 GIMBAL_MANAGER_FLAGS_PITCH_LOCK: int = mavlink2.GIMBAL_MANAGER_FLAGS_PITCH_LOCK
 GIMBAL_MANAGER_FLAGS_YAW_IN_VEHICLE_FRAME: int = mavlink2.GIMBAL_MANAGER_FLAGS_YAW_IN_VEHICLE_FRAME
+GIMBAL_MANAGER_FLAGS_YAW_LOCK: int = mavlink2.GIMBAL_MANAGER_FLAGS_YAW_LOCK
 
-_URL_PREFIXES = ("udpin:", "udpout:", "udp:", "udpbcast:", "tcp:", "tcpin:")
+NETWORK_SCHEMES: tuple[str, ...] = ("udpin", "udpout", "udp", "udpbcast", "tcp", "tcpin")
+"""The network URL schemes pymavlink opens (``udp`` = ``udpin``)."""
+DATAGRAM_SCHEMES = frozenset({"udpin", "udpout", "udp", "udpbcast"})
+_LISTENING_SCHEMES = frozenset({"udpin", "udp", "tcpin"})  # port 0 = any free port
+_HOST_LABEL = re.compile(r"(?!-)[A-Za-z0-9-]{1,63}(?<!-)")
+_SCHEME_LIKE = re.compile(r"[A-Za-z][A-Za-z0-9+.-]*")
+_WINDOWS_PORT = re.compile(r"(?:\\\\\.\\)?COM[0-9]+", re.IGNORECASE)
+
+
+@dataclass(frozen=True, slots=True)
+class MavlinkUrl:
+    """A checked MAVLink URL: ``scheme`` is one of :data:`NETWORK_SCHEMES` or ``serial``."""
+
+    text: str
+    scheme: str
+    host: str = ""
+    port: int = 0
+    device: str = ""
+    """Serial only: the device path (``/dev/ttyACM0``, ``COM3``)."""
+    baud: int | None = None
+    """Serial only: the baud rate in the URL, None when it names none."""
+
+    @property
+    def is_serial(self) -> bool:
+        return self.scheme == "serial"
+
+    @property
+    def is_datagram(self) -> bool:
+        """UDP: every datagram carries whole frames, so each is parsed on its own."""
+        return self.scheme in DATAGRAM_SCHEMES
+
+
+def parse_url(url: str, *, schemes: tuple[str, ...] = NETWORK_SCHEMES, serial: bool = True) -> MavlinkUrl:
+    """Check a MAVLink URL without opening anything; ConfigError naming the URL and what is wrong.
+
+    ``SCHEME:HOST:PORT`` with ``SCHEME`` in ``schemes``, ``HOST`` an IPv4 address or a host name,
+    ``PORT`` 1..65535 (0 too for a listening scheme: any free port); or, with ``serial``, a serial
+    device ``DEVICE[:BAUD]`` (a path such as ``/dev/ttyACM0``, or ``COM3``).
+    """
+    if not isinstance(url, str) or not url.strip():
+        raise ConfigError(f"MAVLink URL must be a non-empty string, got {url!r}")
+    expected = ", ".join(f"{s}:HOST:PORT" for s in schemes) + (" or a serial DEVICE[:BAUD]" if serial else "")
+    head, sep, rest = url.partition(":")
+    if sep and head in schemes:
+        return _network_url(url, head, rest, expected)
+    if serial and (url.startswith(("/", "./", "../")) or _WINDOWS_PORT.fullmatch(head)):
+        return _serial_url(url)
+    if "://" in url or (sep and _SCHEME_LIKE.fullmatch(head)):
+        raise ConfigError(f"MAVLink URL {url!r}: unknown scheme {head!r}; expected {expected}")
+    raise ConfigError(f"MAVLink URL {url!r}: not a MAVLink URL; expected {expected}")
+
+
+def _network_url(url: str, scheme: str, rest: str, expected: str) -> MavlinkUrl:
+    host, sep, port_text = rest.rpartition(":")
+    if not sep or not host or ":" in host:
+        raise ConfigError(f"MAVLink URL {url!r}: expected {scheme}:HOST:PORT")
+    if not port_text.isdigit():
+        raise ConfigError(f"MAVLink URL {url!r}: port {port_text!r} is not a number")
+    port = int(port_text)
+    lowest = 0 if scheme in _LISTENING_SCHEMES else 1
+    if not lowest <= port <= 65535:
+        raise ConfigError(f"MAVLink URL {url!r}: port {port} is out of range {lowest}..65535")
+    if not _valid_host(host):
+        raise ConfigError(f"MAVLink URL {url!r}: {host!r} is not an IPv4 address or a host name")
+    return MavlinkUrl(text=url, scheme=scheme, host=host, port=port)
+
+
+def _valid_host(host: str) -> bool:
+    if re.fullmatch(r"[0-9.]+", host):  # all digits and dots: it must be an IPv4 address
+        try:
+            ipaddress.IPv4Address(host)
+        except ValueError:
+            return False
+        return True
+    labels = host.rstrip(".").split(".")
+    return len(host) <= 253 and all(_HOST_LABEL.fullmatch(label) for label in labels)
+
+
+def _serial_url(url: str) -> MavlinkUrl:
+    device, sep, baud_text = url.rpartition(":")
+    if not (sep and device and baud_text.isdigit()):  # /dev/serial/by-path/... names hold colons
+        return MavlinkUrl(text=url, scheme="serial", device=url)
+    if int(baud_text) <= 0:
+        raise ConfigError(f"MAVLink URL {url!r}: baud rate {baud_text} must be positive")
+    return MavlinkUrl(text=url, scheme="serial", device=device, baud=int(baud_text))
 
 
 def mavlink2_protocol(*, system_id: int, component_id: int, file: Any = None) -> Any:
@@ -113,31 +215,141 @@ def enable_signing(conn: MavConnection, key: bytes) -> None:
     conn.setup_signing(key, sign_outgoing=True, allow_unsigned_callback=None)
 
 
-def open_connection(url: str, *, system_id: int, component_id: int, baud: int = 115200) -> MavConnection:
-    """Open a MAVLink 2 connection for a URL; serial is ``DEVICE[:BAUD]``. Raises LinkError naming the URL."""
+def resolve_host(url: MavlinkUrl) -> None:
+    """LinkError naming the URL when its host does not resolve (pymavlink would fail silently on send)."""
+    kind = socket.SOCK_DGRAM if url.is_datagram else socket.SOCK_STREAM
     try:
-        if url.startswith(_URL_PREFIXES):
-            conn = mavutil.mavlink_connection(url, source_system=system_id, source_component=component_id)
+        socket.getaddrinfo(url.host, url.port, socket.AF_INET, kind)
+    except (OSError, UnicodeError) as e:
+        raise LinkError(f"{url.text}: cannot resolve host {url.host!r}: {e}") from e
+
+
+def open_connection(
+    url: str | MavlinkUrl,
+    *,
+    system_id: int,
+    component_id: int,
+    baud: int = 115200,
+    schemes: tuple[str, ...] = NETWORK_SCHEMES,
+    **options: Any,
+) -> MavConnection:
+    """Open a MAVLink 2 connection for a URL (:func:`parse_url`); serial is ``DEVICE[:BAUD]``.
+
+    ConfigError for a malformed URL, LinkError naming the URL when it cannot be opened (unresolvable
+    host, port in use, no such device). ``options`` go to pymavlink (``autoreconnect``).
+    """
+    u = url if isinstance(url, MavlinkUrl) else parse_url(url, schemes=schemes)
+    if not u.is_serial:
+        resolve_host(u)
+    try:
+        if u.is_serial:
+            conn = mavutil.mavserial(
+                u.device,
+                baud=u.baud or baud,
+                source_system=system_id,
+                source_component=component_id,
+                **options,
+            )
         else:
-            device, _, maybe_baud = url.rpartition(":")
-            if device and maybe_baud.isdigit():
-                baud = int(maybe_baud)
-            else:
-                device = url
-            conn = mavutil.mavserial(device, baud=baud, source_system=system_id, source_component=component_id)
-    except (OSError, ValueError) as e:
-        raise LinkError(f"{url}: cannot open the MAVLink connection: {e}") from e
-    except Exception as e:  # pyserial raises its own SerialException
-        raise LinkError(f"{url}: cannot open the MAVLink connection: {e}") from e
+            conn = mavutil.mavlink_connection(u.text, source_system=system_id, source_component=component_id, **options)
+    except ImportError as e:  # pyserial missing from a broken install
+        raise LinkError(f"{u.text}: serial links need pyserial (pip install pyserial): {e}") from e
+    except Exception as e:  # OSError, ValueError, pyserial's SerialException
+        raise LinkError(f"{u.text}: cannot open the MAVLink connection: {e}") from e
     speak_mavlink2(conn)
     return conn
 
 
+def reset_parser(proto: Any) -> None:
+    """Forget any partial frame the protocol object's parser holds."""
+    proto.buf = bytearray()
+    proto.buf_index = 0
+    proto.expected_length = mavlink2.HEADER_LEN_V1 + 2
+    proto.have_prefix_error = False
+
+
+def parse_bytes(proto: Any, data: bytes, *, datagram: bool) -> list[Any]:
+    """The messages in ``data`` (BAD_DATA ones included); never raises.
+
+    ``datagram``: ``data`` is one UDP datagram, parsed on its own (the parser is reset before it,
+    so a truncated frame in one datagram cannot swallow the frames of the next). Otherwise it is
+    the next chunk of a byte stream and a partial frame waits for the rest.
+    """
+    if datagram:
+        reset_parser(proto)
+    try:
+        return proto.parse_buffer(data) or []
+    except Exception as e:  # robust parsing turns MAVError into BAD_DATA; anything else lands here
+        reset_parser(proto)
+        return [mavlink2.MAVLink_bad_data(bytearray(data), f"parse error: {e}")]
+
+
+def parse_datagram(proto: Any, data: bytes) -> list[Any]:
+    """The messages of one UDP datagram, parsed on its own (:func:`parse_bytes` with ``datagram=True``)."""
+    return parse_bytes(proto, data, datagram=True)
+
+
+def is_datagram_connection(conn: MavConnection) -> bool:
+    """True for a pymavlink UDP connection (one datagram per ``recv``)."""
+    return isinstance(conn, mavutil.mavudp)
+
+
+def read_messages(conn: MavConnection, *, datagram: bool | None = None) -> list[Any]:
+    """What one read of an open connection brings (``[]`` when nothing is waiting); BAD_DATA included.
+
+    UDP: one datagram, parsed on its own; serial and TCP: the bytes waiting, parsed as a stream.
+    Each message goes through pymavlink's ``post_message`` bookkeeping (sequence loss, signing
+    link id), as ``recv_msg`` would. Raises OSError when the connection is broken.
+    """
+    is_dgram = is_datagram_connection(conn) if datagram is None else datagram
+    if isinstance(conn, mavutil.mavtcp):  # read the socket itself: pymavlink prints on EOF and spins
+        try:
+            data = conn.port.recv(4096)
+        except BlockingIOError:
+            return []
+        if not data:
+            raise ConnectionError(f"{conn.address}: the TCP peer closed the connection")
+    else:
+        data = conn.recv() if is_dgram else conn.recv(4096)
+    if not data:
+        return []
+    if isinstance(data, str):
+        data = data.encode("latin-1")
+    msgs = parse_bytes(conn.mav, bytes(data), datagram=is_dgram)
+    for msg in msgs:
+        if msg.get_type() != "BAD_DATA":
+            conn.post_message(msg)
+    return msgs
+
+
+def frame_is_signed(msg: Any) -> bool:
+    """True when the frame carried a signature, checked or not (``get_signed`` is True only for a verified one)."""
+    header = msg.get_header()
+    return bool(header is not None and header.incompat_flags & mavlink2.MAVLINK_IFLAG_SIGNED)
+
+
+def share_signing(conn: MavConnection, proto: Any) -> None:
+    """Let another protocol object (another source component on the same connection) sign like ``conn``."""
+    proto.signing = conn.mav.signing
+
+
 __all__ = [
+    "DATAGRAM_SCHEMES",
+    "NETWORK_SCHEMES",
     "MavConnection",
+    "MavlinkUrl",
     "enable_signing",
+    "frame_is_signed",
+    "is_datagram_connection",
     "mavlink2_protocol",
     "open_connection",
+    "parse_bytes",
+    "parse_datagram",
+    "parse_url",
+    "read_messages",
     "read_signing_key",
+    "reset_parser",
+    "resolve_host",
+    "share_signing",
     "speak_mavlink2",
 ]

@@ -2,7 +2,47 @@
 
 from __future__ import annotations
 
+import struct
 from pathlib import Path
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
+class RecordFramer:
+    """Follows the MCAP record framing of a byte stream (magic, then ``opcode u8, length u64, body``).
+
+    Fed every byte written, in order, however the writes split records; :attr:`at_boundary` is True
+    when the bytes so far end exactly between two records. Pure logic, no I/O.
+    """
+
+    def __init__(self) -> None:
+        self._magic_left = len(MCAP_MAGIC)
+        self._header = bytearray()
+        self._body_left = 0
+
+    @property
+    def at_boundary(self) -> bool:
+        """True when the stream so far is the magic followed by whole records only."""
+        return self._magic_left == 0 and not self._header and self._body_left == 0
+
+    def feed(self, data: bytes | bytearray | memoryview) -> None:
+        """Advance over ``data``."""
+        view = memoryview(data).cast("B")
+        pos, n = 0, len(view)
+        while pos < n:
+            if self._magic_left:
+                take = min(self._magic_left, n - pos)
+                self._magic_left -= take
+            elif self._body_left:
+                take = min(self._body_left, n - pos)
+                self._body_left -= take
+            else:
+                take = min(9 - len(self._header), n - pos)
+                self._header += view[pos : pos + take]
+                if len(self._header) == 9:
+                    (self._body_left,) = struct.unpack_from("<Q", self._header, 1)
+                    self._header.clear()
+            pos += take
 
 
 class GuardedFile:
@@ -12,12 +52,21 @@ class GuardedFile:
     only the chunk still open. Swallowing (instead of raising into the SDK) means exactly one error
     message — ours — and no retry storm; the writer thread checks :attr:`error` after every
     operation and stops.
+
+    After an error (disk full, a file-size limit) the file ends in a half-written record. The file
+    follows the record framing of what it writes (:class:`RecordFramer`) and remembers where the
+    file last ended between two records (:attr:`good_bytes`); :meth:`seal` cuts it back there and
+    appends a closing tail, so the log keeps every whole record and ends properly (the cut frees the
+    space the tail needs).
     """
 
     def __init__(self, path: Path) -> None:
         self.path = path
         self.error: OSError | None = None
         self.bytes_written = 0
+        self.good_bytes: int | None = None
+        """Where the file last ended between two whole records; None until the magic is out."""
+        self._framer = RecordFramer()
         self._f = open(path, "wb", buffering=0)  # noqa: SIM115 - closed by close()
 
     def write(self, data: bytes | bytearray) -> int:
@@ -33,6 +82,10 @@ class GuardedFile:
                 self.bytes_written += len(data)
             except OSError as e:
                 self.error = e
+            else:
+                self._framer.feed(data)
+                if self._framer.at_boundary:
+                    self.good_bytes = self.bytes_written
         return len(data)
 
     def seek(self, offset: int, whence: int = 0) -> int:
@@ -46,6 +99,28 @@ class GuardedFile:
 
     def flush(self) -> None:
         """Nothing to do: unbuffered, every write already reached the kernel."""
+
+    def seal(self, tail: bytes) -> int | None:
+        """After a write error: cut the file back to :attr:`good_bytes` and append ``tail``.
+
+        Returns the file's new size, or None when there is nothing to do (no error, nothing whole
+        written) or it cannot be done (the cut or the write fails too: the file is left as it is).
+        """
+        good = self.good_bytes
+        if self.error is None or good is None or self._f.closed:
+            return None
+        try:
+            self._f.truncate(good)
+            self._f.seek(good)
+            view = memoryview(tail)
+            while view:
+                n = self._f.write(view)
+                if n is None or n <= 0:
+                    return None
+                view = view[n:]
+        except OSError:
+            return None
+        return good + len(tail)
 
     def close(self) -> None:
         """Close; an error is remembered, not raised."""

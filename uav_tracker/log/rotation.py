@@ -12,13 +12,28 @@ disk in one go once complete and nothing half-done is ever on disk.
 
 from __future__ import annotations
 
+import logging
+import struct
 import time
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from uav_tracker.log.config import RecorderConfig
-from uav_tracker.log.guarded_file import GuardedFile
+from uav_tracker.log.guarded_file import MCAP_MAGIC, GuardedFile
+
+logger = logging.getLogger(__name__)
+
+
+def mcap_tail() -> bytes:
+    """The smallest valid end of an MCAP file: DataEnd (no CRC), a Footer without a summary, the magic.
+
+    What a file cut back to a record boundary after a write error is closed with (MCAP spec: DataEnd
+    opcode 0x0F with ``data_section_crc`` 0 = not computed; Footer opcode 0x02 with no summary).
+    """
+    data_end = struct.pack("<BQI", 0x0F, 4, 0)
+    footer = struct.pack("<BQQQI", 0x02, 20, 0, 0, 0)
+    return data_end + footer + MCAP_MAGIC
 
 
 def rotated_path(path: Path, index: int) -> Path:
@@ -108,7 +123,11 @@ class McapFiles:
         return too_big or too_long
 
     def close(self) -> str | None:
-        """Write the summary and footer and close the open file; the first problem as a message, or None."""
+        """Write the summary and footer and close the open file; the first problem as a message, or None.
+
+        A file whose writes failed is cut back to its last whole record and closed with
+        :func:`mcap_tail`: it keeps what it has and ends properly.
+        """
         file = self._file
         if file is None:
             return None
@@ -118,6 +137,9 @@ class McapFiles:
         except Exception as e:
             if file.error is None:
                 problem = f"flight log {file.path}: close failed: {e}"
+        sealed = file.seal(mcap_tail())
+        if sealed is not None:
+            logger.info("flight log %s: closed at byte %d with the records written before the error", file.path, sealed)
         file.close()
         if problem is None:
             problem = self.write_error()

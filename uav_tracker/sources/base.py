@@ -16,6 +16,7 @@ class SourceStats:
     frames_dropped: int = 0
     """Frames replaced by a newer one before the consumer took them (latest frame wins)."""
     decode_errors: int = 0
+    """Frames that did not decode and were skipped (the controller counts them as skipped frames)."""
     reconnects: int = 0
 
 
@@ -28,6 +29,9 @@ class FrameSource(ABC):
     """
 
     stats: SourceStats
+    last_error: str | None = None
+    """What the source last skipped over and why (a file that does not decode, a failed read), for the
+    controller's log event; None when nothing was skipped. Counted in ``stats.decode_errors``."""
 
     @abstractmethod
     def open(self) -> None:

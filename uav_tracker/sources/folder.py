@@ -92,7 +92,8 @@ class ImageFolderSource(FrameSource):
             image = cv2.imread(str(path), cv2.IMREAD_COLOR)
             if image is None or image.size == 0:
                 self.stats.decode_errors += 1
-                log.warning("%s: cannot decode, skipped", path)
+                self.last_error = f"{path}: cannot decode, skipped"
+                log.warning(self.last_error)
                 if self.loop and self.stats.decode_errors >= len(self._files) and self.stats.frames_read == 0:
                     raise SourceError(f"{self.folder}: no image decodes")
                 continue

@@ -168,12 +168,14 @@ class VideoCaptureSource(FrameSource):
                 if ok or (count > 0 and pos < count - 1 and failures < self.max_consecutive_failures):
                     failures += 1
                     self.stats.decode_errors += 1
+                    self.last_error = f"{self.url}: frame {pos:.0f} does not decode, skipped"
                     cap.grab()  # step over the bad frame
                     continue
                 self._finish()
                 return
             failures += 1
             self.stats.decode_errors += 1
+            self.last_error = f"{self.url}: read failed ({failures} in a row)"
             if failures < self.max_consecutive_failures:
                 continue
             # the stream dropped: reopen with exponential back-off

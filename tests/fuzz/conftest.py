@@ -1,0 +1,16 @@
+"""Hypothesis profiles of the fuzz tests: ``ci`` (the default: fixed examples, a few seconds per test) and
+``fuzz`` (``pytest tests/fuzz --hypothesis-profile=fuzz``: many more random examples, for a long session)."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from hypothesis import HealthCheck, settings
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "link"))  # link_peers: the scripted fake autopilot
+
+_COMMON = {"deadline": None, "database": None, "suppress_health_check": [HealthCheck.too_slow]}
+settings.register_profile("ci", max_examples=200, derandomize=True, **_COMMON)
+settings.register_profile("fuzz", max_examples=5000, **_COMMON)
+settings.load_profile("ci")
