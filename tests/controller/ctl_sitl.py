@@ -10,34 +10,22 @@ import time
 import numpy as np
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import all as mavlink2
+from scene_kit import GreyScene
 
-from sitl.scene import Box, Scene, Target
+from sitl.scene import Box, Target
 from uav_tracker.link.wire import speak_mavlink2
 from uav_tracker.recording import NullRecorder
 
 
-class WalkerScene(Scene):
+class WalkerScene(GreyScene):
     """768x576, one person starting right of and below the centre and walking right, out of the centre view."""
 
     name = "walker"
 
     def __init__(self, frames: int = 60, start=(470.0, 320.0), step=(4.0, 1.0)) -> None:
-        self._n = frames
+        super().__init__(frames)
         self.start = start
         self.step = step
-        self._bg = np.full((576, 768, 3), 90, np.uint8)
-
-    @property
-    def frame_count(self) -> int:
-        return self._n
-
-    @property
-    def fps(self) -> float:
-        return 10.0
-
-    @property
-    def frame_size(self) -> tuple[int, int]:
-        return (768, 576)
 
     def _box(self, i: int) -> Box:
         cx = self.start[0] + self.step[0] * i

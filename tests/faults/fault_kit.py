@@ -9,8 +9,8 @@ import time
 from collections.abc import Callable
 
 import numpy as np
+from scene_kit import GreyScene
 
-from sitl.scene import Scene, Target
 from sitl.vehicle import SitlConfig, SitlVehicle
 from uav_tracker.errors import SourceError
 from uav_tracker.link.mavlink import MavlinkGimbalLink, MavlinkLinkConfig
@@ -27,28 +27,10 @@ def free_port() -> int:
         return int(s.getsockname()[1])
 
 
-class FlatScene(Scene):
+class FlatScene(GreyScene):
     """A grey 768x576 scene without people: the SITL only simulates the gimbal here."""
 
     name = "flat"
-
-    @property
-    def frame_count(self) -> int:
-        return 1_000_000
-
-    @property
-    def fps(self) -> float:
-        return 10.0
-
-    @property
-    def frame_size(self) -> tuple[int, int]:
-        return (768, 576)
-
-    def frame(self, index: int) -> np.ndarray:
-        return np.full((576, 768, 3), 90, np.uint8)
-
-    def targets(self, index: int) -> tuple[Target, ...]:
-        return ()
 
 
 class TrafficLog:

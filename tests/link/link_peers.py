@@ -19,9 +19,8 @@ import tty
 from collections.abc import Callable
 from typing import Any
 
-import numpy as np
+from scene_kit import GreyScene
 
-from sitl.scene import Scene, Target
 from uav_tracker.link.wire import mavlink2_protocol
 from uav_tracker.recording import NullRecorder
 
@@ -30,34 +29,13 @@ ACCEPTED, DENIED = 0, 2
 TRUNCATED_HEADER = bytes([0xFD, 0xFF, 0, 0, 0, 1, 1, 0, 0, 0])  # MAVLink 2 header claiming 255 bytes, cut at 10
 
 
-class FlatScene(Scene):
+class FlatScene(GreyScene):
     """768x576 grey frames without targets: room for the 320x240 camera window to pan and tilt."""
 
     name = "flat"
 
     def __init__(self, frames: int = 100_000) -> None:
-        self._n = frames
-        self._img = np.full((576, 768, 3), 90, np.uint8)
-
-    @property
-    def frame_count(self) -> int:
-        return self._n
-
-    @property
-    def fps(self) -> float:
-        return 10.0
-
-    @property
-    def frame_size(self) -> tuple[int, int]:
-        return (768, 576)
-
-    def frame(self, index: int) -> np.ndarray:
-        self._check_index(index)
-        return self._img
-
-    def targets(self, index: int) -> tuple[Target, ...]:
-        self._check_index(index)
-        return ()
+        super().__init__(frames)
 
 
 def wait_until(pred: Callable[[], bool], timeout_s: float = 10.0) -> bool:

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scene_kit import GreyScene
 
-from sitl.scene import Scene
 from sitl.scenes.export import write_mot
 from sitl.scenes.mot import MotScene
 from sitl.scenes.synthetic import SyntheticConfig, SyntheticScene
@@ -101,34 +101,20 @@ def test_a_folder_where_no_image_decodes_is_a_one_line_error(mot_clean: Path, tm
     assert "000001.jpg: cannot decode image" in err and err.count("\n") == 1
 
 
-class _BrokenScene(Scene):
+class _BrokenScene(GreyScene):
     """Renders until frame ``fail_at``, then fails with a bug (not bad data)."""
 
     name = "broken"
 
     def __init__(self, frames: int = 10, fail_at: int = 4) -> None:
-        self._n, self.fail_at = frames, fail_at
-
-    @property
-    def frame_count(self) -> int:
-        return self._n
-
-    @property
-    def fps(self) -> float:
-        return 10.0
-
-    @property
-    def frame_size(self) -> tuple[int, int]:
-        return (768, 576)
+        super().__init__(frames)
+        self.fail_at = fail_at
 
     def frame(self, index: int) -> np.ndarray:
         self._check_index(index)
         if index == self.fail_at:
             raise RuntimeError("renderer exploded")
-        return np.full((576, 768, 3), 90, np.uint8)
-
-    def targets(self, index: int) -> tuple:
-        return ()
+        return super().frame(index)
 
 
 def test_a_sitl_that_fails_mid_run_is_an_error_not_metrics() -> None:
