@@ -186,6 +186,7 @@ class SitlVehicle:
 
         t = threading.Thread(target=come_back, name="sitl-reboot", daemon=True)
         t.start()
+        self._threads.append(t)  # stop() joins it (it wakes on the stop event)
 
     @property
     def rebooting(self) -> bool:
