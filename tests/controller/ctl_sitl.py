@@ -3,9 +3,11 @@ that can cut the radio link, and a fake PX4 that refuses gimbal control."""
 
 from __future__ import annotations
 
+import contextlib
 import socket
 import threading
 import time
+from collections.abc import Iterator
 
 import numpy as np
 from pymavlink import mavutil
@@ -13,6 +15,7 @@ from pymavlink.dialects.v20 import all as mavlink2
 from scene_kit import GreyScene
 
 from sitl.scene import Box, Target
+from sitl.vehicle import SitlConfig, SitlVehicle
 from uav_tracker.link.wire import speak_mavlink2
 from uav_tracker.recording import NullRecorder
 
@@ -42,6 +45,22 @@ class WalkerScene(GreyScene):
     def targets(self, index: int) -> tuple[Target, ...]:
         self._check_index(index)
         return (Target(1, self._box(index)),)
+
+
+@contextlib.contextmanager
+def free_running_px4(port: int) -> Iterator[SitlVehicle]:
+    """A PX4-flavoured SITL on a walker scene, not lock-stepped, sending to ``udpout:127.0.0.1:port``.
+
+    What ``run`` meets on a real vehicle: the autopilot streams whatever the controller does. Stopped on exit.
+    """
+    sitl = SitlVehicle(
+        WalkerScene(frames=100000), SitlConfig(mavlink_url=f"udpout:127.0.0.1:{port}", flavour="px4", lockstep=False)
+    )
+    sitl.start()
+    try:
+        yield sitl
+    finally:
+        sitl.stop()
 
 
 class EventRecorder(NullRecorder):

@@ -4,9 +4,8 @@ import json
 
 import cv2
 import numpy as np
-from ctl_sitl import WalkerScene, free_port
+from ctl_sitl import free_port, free_running_px4
 
-from sitl.vehicle import SitlConfig, SitlVehicle
 from uav_tracker.cli import main as cli_main
 
 
@@ -53,12 +52,8 @@ def test_run_against_the_sitl_prints_status_and_writes_a_log(tmp_path, capsys):
     for i in range(3):
         cv2.imwrite(str(tmp_path / f"{i}.png"), np.full((240, 320, 3), 50 * i, np.uint8))
     port = free_port()
-    sitl = SitlVehicle(
-        WalkerScene(frames=100000), SitlConfig(mavlink_url=f"udpout:127.0.0.1:{port}", flavour="px4", lockstep=False)
-    )
-    sitl.start()
     log = tmp_path / "run.mcap"
-    try:
+    with free_running_px4(port) as sitl:
         rc = cli_main(
             [
                 "run",
@@ -77,8 +72,6 @@ def test_run_against_the_sitl_prints_status_and_writes_a_log(tmp_path, capsys):
                 str(log),
             ]
         )
-    finally:
-        sitl.stop()
     assert rc == 0
     err = capsys.readouterr().err
     assert "fps" in err and "link ready" in err and "\r" in err

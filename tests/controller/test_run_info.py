@@ -4,9 +4,8 @@ import dataclasses
 
 import cv2
 import numpy as np
-from ctl_sitl import WalkerScene, free_port
+from ctl_sitl import free_port, free_running_px4
 
-from sitl.vehicle import SitlConfig, SitlVehicle
 from uav_tracker.cli import main as cli_main
 from uav_tracker.controller import ControllerConfig
 from uav_tracker.log import topics
@@ -56,12 +55,8 @@ def test_an_onboard_run_log_records_the_control_law(tmp_path):
     frames.mkdir()
     cv2.imwrite(str(frames / "0.png"), np.full((240, 320, 3), 60, np.uint8))
     port = free_port()
-    sitl = SitlVehicle(
-        WalkerScene(frames=100000), SitlConfig(mavlink_url=f"udpout:127.0.0.1:{port}", flavour="px4", lockstep=False)
-    )
-    sitl.start()
     log = tmp_path / "run.mcap"
-    try:
+    with free_running_px4(port):
         rc = cli_main(
             [
                 "run",
@@ -83,8 +78,6 @@ def test_an_onboard_run_log_records_the_control_law(tmp_path):
                 str(log),
             ]
         )
-    finally:
-        sitl.stop()
     assert rc == 0
     info = _run_info(log)
     law = info["control_law"]

@@ -5,9 +5,8 @@ import io
 import cv2
 import numpy as np
 from ctl_fakes import FakeGimbalLink
-from ctl_sitl import EventRecorder, WalkerScene, free_port
+from ctl_sitl import EventRecorder, free_port, free_running_px4
 
-from sitl.vehicle import SitlConfig, SitlVehicle
 from uav_tracker.cli import main as cli_main
 from uav_tracker.controller import Controller, ControllerConfig
 from uav_tracker.log import topics
@@ -44,12 +43,8 @@ def test_the_controller_counts_and_reports_what_the_source_skipped(tmp_path):
 def test_run_shows_and_logs_skipped_frames(tmp_path, capsys):
     img = _folder(tmp_path / "img")
     port = free_port()
-    sitl = SitlVehicle(
-        WalkerScene(frames=100000), SitlConfig(mavlink_url=f"udpout:127.0.0.1:{port}", flavour="px4", lockstep=False)
-    )
-    sitl.start()
     log = tmp_path / "run.mcap"
-    try:
+    with free_running_px4(port):
         rc = cli_main(
             [
                 "run",
@@ -63,8 +58,6 @@ def test_run_shows_and_logs_skipped_frames(tmp_path, capsys):
                 str(log),
             ]
         )
-    finally:
-        sitl.stop()
     assert rc == 0
     err = capsys.readouterr().err
     assert "skipped 1 " in err  # the first image did not decode: the first status line says so
