@@ -51,7 +51,7 @@ from uav_tracker.link.wire import (
     share_signing,
     speak_mavlink2,
 )
-from uav_tracker.recording import NullRecorder, Recorder
+from uav_tracker.recording import NullRecorder, Recorder, records_nothing
 
 log = logging.getLogger(__name__)
 
@@ -122,7 +122,7 @@ class MavEndpoint:
         self.system_id = system_id
         self._on_message = on_message
         self._recorder = recorder or NullRecorder()
-        self._record = not isinstance(self._recorder, NullRecorder)
+        self._record = not records_nothing(self._recorder)
         self._signing_key = read_signing_key(signing_key_path) if signing_key_path is not None else None
         self.stats = LinkStats()
         self._conn: Any = None

@@ -29,7 +29,7 @@ from uav_tracker.errors import ConfigError, UavTrackerError
 from uav_tracker.geometry.camera import CameraConfig
 from uav_tracker.link.mavlink import PROTOCOLS, MavlinkGimbalLink, MavlinkLinkConfig
 from uav_tracker.perception.methods import DETECTOR_METHODS, DetectorMethodConfig, detector_steering
-from uav_tracker.recording import Direction, Level, NullRecorder, Recorder, StepRecord, TruthRecord
+from uav_tracker.recording import Direction, Level, NullRecorder, Recorder, StepRecord, TruthRecord, records_nothing
 from uav_tracker.steering import OracleSteering, StaticSteering, SteeringMethod
 
 log = logging.getLogger(__name__)
@@ -187,7 +187,7 @@ def run_replay(
         ),
         recorder,
     )
-    sitl_recorder = recorder if type(recorder) is NullRecorder else _SitlSideRecorder(recorder)
+    sitl_recorder = recorder if records_nothing(recorder) else _SitlSideRecorder(recorder)
     sitl = SitlVehicle(scene, sitl_config, recorder=sitl_recorder)
     recorder.record_run_info(
         {

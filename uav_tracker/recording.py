@@ -291,3 +291,11 @@ class NullRecorder:
 
     def close(self) -> None:
         pass
+
+
+def records_nothing(recorder: Recorder) -> bool:
+    """True for the plain :class:`NullRecorder`, so callers can skip building what nobody keeps.
+
+    Only the exact class counts: a subclass (a test fake that keeps events, say) records.
+    """
+    return type(recorder) is NullRecorder

@@ -34,10 +34,7 @@ class FlatScene(GreyScene):
 
 
 class TrafficLog:
-    """A recorder that keeps what was received, ``(monotonic s, message type, sysid, compid)``, and the events.
-
-    Not a NullRecorder subclass: the SITL's transport records nothing into one of those.
-    """
+    """A recorder that keeps what was received, ``(monotonic s, message type, sysid, compid)``, and the events."""
 
     def __init__(self) -> None:
         self._lock = threading.Lock()

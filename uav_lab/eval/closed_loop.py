@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -21,16 +20,17 @@ import numpy as np
 from uav_lab.eval.config import SceneRef
 from uav_lab.eval.methods import MethodSettings, steering_factory
 from uav_tracker.geometry.camera import CameraConfig
-from uav_tracker.recording import Direction, Level, StepRecord, TruthRecord
+from uav_tracker.recording import NullRecorder, StepRecord, TruthRecord
 
 METHOD_COST = {"hog": 100.0, "tinyyolo": 70.0, "c3net": 3.0}
 """Rough ms per frame, to start the longest jobs first."""
 
 
-class TraceRecorder:
+class TraceRecorder(NullRecorder):
     """A :class:`uav_tracker.recording.Recorder` that keeps per-frame truth and step latency in memory.
 
-    Cheap and never raises (the recorder contract); MAVLink traffic, frames and events are ignored.
+    Cheap and never raises (the recorder contract); MAVLink traffic, frames and events are ignored
+    (:class:`~uav_tracker.recording.NullRecorder`'s no-ops).
     """
 
     def __init__(self, window_size: tuple[int, int] = (320, 240)) -> None:
@@ -38,12 +38,6 @@ class TraceRecorder:
         self.visible: dict[int, int] = {}
         self.distance_px: dict[int, float | None] = {}
         self.total_ms: list[float] = []
-
-    def record_run_info(self, info: Mapping[str, Any]) -> None:
-        pass
-
-    def record_frame(self, t_ns: int, frame_index: int, image_bgr: np.ndarray) -> None:
-        pass
 
     def record_step(self, t_ns: int, step: StepRecord) -> None:
         total = step.latency_ms.get("total") if step.latency_ms else None
@@ -56,17 +50,6 @@ class TraceRecorder:
         c = truth.centroid_px
         w, h = self.window_size
         self.distance_px[k] = None if c is None else math.hypot(c[0] - w / 2.0, c[1] - h / 2.0)
-
-    def record_mavlink(
-        self, t_ns: int, direction: Direction, msg_type: str, fields: Mapping[str, Any], raw: bytes
-    ) -> None:
-        pass
-
-    def record_event(self, t_ns: int, level: Level, message: str) -> None:
-        pass
-
-    def close(self) -> None:
-        pass
 
     def series(self) -> dict[str, list]:
         """``frame``, ``visible`` and ``distance_px`` (None where nobody was visible), in frame order."""

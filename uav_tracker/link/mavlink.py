@@ -61,7 +61,7 @@ from uav_tracker.link.discovery import (
     setpoints_need_control,
 )
 from uav_tracker.link.encoders import MountControlEncoder, SetpointEncoder, SetpointTarget
-from uav_tracker.recording import Level, NullRecorder, Recorder
+from uav_tracker.recording import Level, NullRecorder, Recorder, records_nothing
 from uav_tracker.types import AngleLimits, Command, GimbalAttitude, Sent
 
 log = logging.getLogger(__name__)
@@ -93,7 +93,7 @@ class MavlinkGimbalLink(GimbalLink):
     def __init__(self, config: MavlinkLinkConfig, recorder: Recorder | None = None) -> None:
         self.config = config
         self.recorder: Recorder = recorder or NullRecorder()
-        self._record = type(self.recorder) is not NullRecorder  # skip to_dict() when nobody records
+        self._record = not records_nothing(self.recorder)  # skip to_dict() when nobody records
         self.stats = LinkStats()
         self._conn: Any = None
         self._builder = wire.mavlink2_protocol(system_id=config.system_id, component_id=config.component_id)
