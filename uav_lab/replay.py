@@ -34,7 +34,7 @@ from uav_tracker.steering import OracleSteering, StaticSteering, SteeringMethod
 
 log = logging.getLogger(__name__)
 
-METHODS = ("c3net", "hog", "tinyyolo", "oracle", "static")
+METHODS = ("c3net", *DETECTOR_METHODS, "oracle", "static")
 FLAVOURS = FLAVOUR_NAMES
 GIMBALS = ("ideal", "realistic")
 JSON_KEYS = ("avg_targets_in_fov", "monitoring_time", "avg_centroid_distance_px", "frames", "fps", "bad_frames")

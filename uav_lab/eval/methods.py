@@ -1,10 +1,9 @@
 """The steering methods the evaluation compares, built by name inside any worker process.
 
 Jobs cross process boundaries, so a method travels as its name plus :class:`MethodSettings`
-(plain paths and numbers) and is built where it runs: ``c3net`` / ``oracle`` / ``static`` through
-:func:`uav_lab.replay.steering_factory`, ``hog`` / ``tinyyolo`` through
-:func:`uav_tracker.perception.methods.detector_steering`. ``pdn`` is reserved for the paper's third
-baseline (not built yet).
+(plain paths and numbers) and is built where it runs, for the closed loop by
+:func:`uav_lab.replay.steering_factory` (the one that ``replay`` uses). ``pdn`` is reserved for the
+paper's third baseline (not built yet).
 """
 
 from __future__ import annotations
@@ -17,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from uav_tracker.errors import ConfigError
-from uav_tracker.perception.methods import DETECTOR_METHODS, DetectorMethodConfig, build_detector, detector_steering
+from uav_tracker.perception.methods import DETECTOR_METHODS, DetectorMethodConfig, build_detector
 from uav_tracker.perception.steering import still_displacement
 
 REFERENCE_METHODS = ("oracle", "static")
@@ -68,10 +67,9 @@ def steering_factory(method: str, settings: MethodSettings, *, threads: int | No
     """The replay's steering factory for ``method`` (model files are loaded now: errors come early)."""
     from uav_lab.replay import steering_factory as replay_factory
 
-    if method in DETECTOR_METHODS:
-        steering = detector_steering(method, settings.detector_config(threads))
-        return lambda sitl: steering
-    return replay_factory(method, model=settings.model, threads=settings.threads)
+    return replay_factory(
+        method, model=settings.model, threads=settings.threads, detectors=settings.detector_config(threads)
+    )
 
 
 StillPredictor = Callable[[list[np.ndarray], np.ndarray], np.ndarray]
