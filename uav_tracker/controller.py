@@ -290,7 +290,7 @@ class Controller:
         if sent is not None:
             self.stats.setpoints_sent += 1
             angles, rates = sent.angles, sent.rates
-            if angles is not None and math.isfinite(angles.pitch_deg) and math.isfinite(angles.yaw_deg):
+            if angles is not None and angles.is_finite():
                 self._last_target = angles
         else:
             self.stats.not_sent += 1

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -63,7 +64,7 @@ class Displacement:
 
     def is_finite(self) -> bool:
         """True when both components are finite numbers."""
-        return bool(np.isfinite(self.x) and np.isfinite(self.y))
+        return math.isfinite(self.x) and math.isfinite(self.y)  # scalars: math, not numpy, per frame
 
 
 @dataclass(frozen=True, slots=True)
@@ -75,7 +76,7 @@ class AngleCommand:
 
     def is_finite(self) -> bool:
         """True when both angles are finite numbers."""
-        return bool(np.isfinite(self.pitch_deg) and np.isfinite(self.yaw_deg))
+        return math.isfinite(self.pitch_deg) and math.isfinite(self.yaw_deg)
 
 
 @dataclass(frozen=True, slots=True)
@@ -92,7 +93,7 @@ class RateCommand:
 
     def is_finite(self) -> bool:
         """True when both rates are finite numbers."""
-        return bool(np.isfinite(self.pitch_rate_deg_s) and np.isfinite(self.yaw_rate_deg_s))
+        return math.isfinite(self.pitch_rate_deg_s) and math.isfinite(self.yaw_rate_deg_s)
 
 
 Command = AngleCommand | RateCommand
