@@ -7,8 +7,9 @@ import time
 import cv2
 import numpy as np
 import pytest
+from scene_kit import GreyScene
 
-from sitl.scene import Box, Scene, Target
+from sitl.scene import Box, Target
 from sitl.vehicle import SitlConfig, SitlVehicle
 from uav_lab.bench.controller import MemorySource
 from uav_lab.replay import free_udp_port
@@ -20,30 +21,21 @@ from uav_tracker.sources.opencv import VideoCaptureSource
 from uav_tracker.types import Frame
 
 
-class PlazaScene(Scene):
+class PlazaScene(GreyScene):
     """768x576 grey plaza with one person, frame number in the blue channel."""
 
     name = "plaza"
 
     def __init__(self, frames: int, fps: float = 30.0) -> None:
-        self._n = frames
+        super().__init__(frames)
         self._fps = fps
-
-    @property
-    def frame_count(self) -> int:
-        return self._n
 
     @property
     def fps(self) -> float:
         return self._fps
 
-    @property
-    def frame_size(self) -> tuple[int, int]:
-        return (768, 576)
-
     def frame(self, index: int) -> np.ndarray:
-        self._check_index(index)
-        img = np.full((576, 768, 3), 90, np.uint8)
+        img = super().frame(index)
         img[:, :, 0] = index % 250
         return img
 
