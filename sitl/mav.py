@@ -9,7 +9,7 @@ recorder with its decoded fields and raw bytes.
 
 * URLs are checked by the onboard link's own :func:`uav_tracker.link.wire.parse_url` (one
   ConfigError naming the URL), so the SITL and the controller accept the same spellings.
-* Each UDP datagram is parsed on its own (:func:`uav_tracker.link.wire.parse_datagram`): a
+* Each UDP datagram is parsed on its own (:func:`uav_tracker.link.wire.parse_bytes`): a
   truncated frame in one datagram (a 10-byte header claiming a 255-byte payload) would otherwise
   hold the parser and swallow the valid commands of the datagrams after it. Serial and TCP are
   byte streams and are parsed as one.

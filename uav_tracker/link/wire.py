@@ -185,7 +185,7 @@ def speak_mavlink2(conn: MavConnection) -> None:
     (``mavfile.auto_mavlink_version``) never swaps it back and drops the signing state.
     Call it before :func:`enable_signing`.
     """
-    proto = mavlink2.MAVLink(conn, srcSystem=conn.source_system, srcComponent=conn.source_component)
+    proto = mavlink2_protocol(system_id=conn.source_system, component_id=conn.source_component, file=conn)
     proto.robust_parsing = conn.robust_parsing
     conn.mav = proto
     conn.WIRE_PROTOCOL_VERSION = mavlink2.WIRE_PROTOCOL_VERSION
