@@ -57,14 +57,19 @@ class Displacement:
     """Normalised image displacement from the image centre, in [-1, 1].
 
     ``x`` grows to the right, ``y`` grows downwards; 1 is half the image (the maximum motion).
+    ``presence`` is the method's probability in [0, 1] that at least one target is in view, or None
+    when the method cannot tell (a two-output C3Net, the static camera). Smoothing stages act on
+    ``x``/``y`` only; the controller reads ``presence`` from the raw steering output.
     """
 
     x: float
     y: float
+    presence: float | None = None
 
     def is_finite(self) -> bool:
-        """True when both components are finite numbers."""
-        return math.isfinite(self.x) and math.isfinite(self.y)  # scalars: math, not numpy, per frame
+        """True when both components (and the presence, where there is one) are finite numbers."""
+        finite = math.isfinite(self.x) and math.isfinite(self.y)  # scalars: math, not numpy, per frame
+        return finite and (self.presence is None or math.isfinite(self.presence))
 
 
 @dataclass(frozen=True, slots=True)
