@@ -92,8 +92,8 @@ def steering_factory(
 ) -> SteeringFactory:
     """The factory for a ``--method`` name.
 
-    ``c3net`` (the model), ``hog`` / ``tinyyolo`` (detector + SORT, :mod:`uav_tracker.perception`;
-    ``detectors`` says where the YOLO files are), ``oracle`` (ground truth), ``static``.
+    ``c3net`` (the model), ``hog`` / ``tinyyolo`` / ``pdn`` (detector + SORT, :mod:`uav_tracker.perception`;
+    ``detectors`` says where the YOLO and PDN files are), ``oracle`` (ground truth), ``static``.
     """
     if method == "oracle":
         return lambda sitl: OracleSteering(lambda k: sitl.truth(k).label)

@@ -90,16 +90,22 @@ def test_eval_on_a_tiny_scene_writes_all_three_tables(tmp_path: Path, capsys: py
         assert (out / name).stat().st_size > 1000
 
 
-def test_a_bad_detector_path_is_one_clear_error_before_any_job(tmp_path: Path) -> None:
+@pytest.mark.parametrize(("method", "bad", "message"), [
+    ("tinyyolo", {"yolo_dir": "no-yolo"}, "no-yolo"),
+    ("pdn", {"pdn_model": "no-pdn.onnx"}, "no-pdn.onnx: PDN model file not found"),
+])
+def test_a_bad_detector_path_is_one_clear_error_before_any_job(
+    tmp_path: Path, method: str, bad: dict[str, str], message: str
+) -> None:
     settings = EvalSettings(
-        methods=("tinyyolo",),
+        methods=(method,),
         scenes=(parse_scene("synthetic:0:4", tmp_path),),
         out=tmp_path / "r",
         tables=(3,),
         jobs=1,
-        method_settings=MethodSettings(yolo_dir=str(tmp_path / "no-yolo")),
+        method_settings=MethodSettings(**{k: str(tmp_path / v) for k, v in bad.items()}),
     )
-    with pytest.raises(ModelError, match="no-yolo"):
+    with pytest.raises(ModelError, match=message):
         run_eval(settings, progress=False)
     assert not (tmp_path / "r" / "report.md").exists()
 
@@ -111,8 +117,6 @@ def test_scene_and_method_names_are_checked(tmp_path: Path) -> None:
         parse_scene(str(tmp_path), tmp_path)
     ref = parse_scene("synthetic:5:40", tmp_path)
     assert (ref.seed, ref.frames, ref.name) == (5, 40, "synthetic:5")
-    with pytest.raises(ConfigError, match="not built yet"):
-        EvalSettings(methods=("pdn",), scenes=(ref,), out=tmp_path)
     with pytest.raises(ConfigError, match="unknown method"):
         EvalSettings(methods=("sift",), scenes=(ref,), out=tmp_path)
 

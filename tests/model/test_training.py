@@ -192,3 +192,83 @@ def test_two_process_gloo_ddp_trains_a_few_steps(tmp_path: Path):
     from uav_tracker.model.checkpoint import load_checkpoint
 
     assert load_checkpoint(out / "last.pt").metadata["world_size"] == 2
+
+
+def test_sampled_boxes_frame_the_visible_people_after_zoom_and_flip():
+    """Each window's boxes (the detector's training targets) cover its bright pixels, flips included."""
+    rng = np.random.default_rng(3)
+    sampler = WindowSampler([_toy_scene(rng)], config=SamplerConfig(photometric=NO_PHOTO, hflip=0.5, paste_fraction=0))
+    checked = 0
+    for i in range(150):
+        s = sampler(np.random.default_rng([2, i]))
+        if s.category == "empty":
+            assert s.boxes.shape == (0, 4)
+            continue
+        assert s.boxes.shape == (1, 4)
+        x, y, w, h = s.boxes[0]
+        assert x >= 0 and y >= 0 and x + w <= 320.01 and y + h <= 240.01
+        ys, xs = np.nonzero(s.image[..., 0] > 140)
+        assert xs.min() == pytest.approx(x, abs=2.5) and xs.max() + 1 == pytest.approx(x + w, abs=2.5)
+        assert ys.min() == pytest.approx(y, abs=2.5) and ys.max() + 1 == pytest.approx(y + h, abs=2.5)
+        checked += 1
+    assert checked > 60
+
+
+def test_presence_loss_adds_the_visibility_bce_only_for_three_outputs():
+    from uav_lab.training.train import c3net_loss
+
+    target = torch.tensor([[0.0, 0.0, 0.0], [0.5, 0.0, 1.0]])
+    two = torch.tensor([[0.0, 0.0], [0.5, 0.0]])
+    assert float(c3net_loss(two, target, 0.2)) == pytest.approx(0.0, abs=1e-3)
+    right = torch.tensor([[0.0, 0.0, 0.01], [0.5, 0.0, 0.99]])
+    wrong = torch.tensor([[0.0, 0.0, 0.99], [0.5, 0.0, 0.01]])
+    assert float(c3net_loss(right, target, 0.2)) < 0.01 < float(c3net_loss(wrong, target, 0.2))
+
+
+@pytest.mark.slow
+def test_presence_head_fine_tunes_from_a_two_output_model_and_exports_two_outputs(tmp_path: Path):
+    from uav_tracker.model.checkpoint import load_checkpoint
+    from uav_tracker.model.export import export_onnx, parity_check
+    from uav_tracker.model.predictor import OnnxPredictor
+
+    r = _run_cli(["train", *TINY_RUN, "--out", str(tmp_path / "two")])
+    assert r.returncode == 0, r.stderr[-2000:]
+    r = _run_cli(["-v", "train", *TINY_RUN, "--out", str(tmp_path / "three"), "--presence",
+                  "--init", str(tmp_path / "two" / "last.pt")])
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "presence head starts fresh" in r.stderr
+    hist = json.loads((tmp_path / "three" / "history.json").read_text())
+    assert 0.0 <= hist[0]["val_presence_acc"] <= 1.0 and hist[0]["val_presence_bce"] > 0
+    ck = load_checkpoint(tmp_path / "three" / "last.pt")
+    assert ck.config.presence
+    onnx_path = export_onnx(ck.model, tmp_path / "three.onnx")
+    assert parity_check(ck.model, onnx_path).ok
+    pred = OnnxPredictor(onnx_path)
+    d = pred.predict(np.zeros((240, 320, 3), np.uint8))
+    assert pred.has_presence and d.presence is not None and 0.0 <= d.presence <= 1.0
+    assert pred.predict_batch([np.zeros((240, 320, 3), np.uint8)] * 2).shape == (2, 3)
+    old = OnnxPredictor(REPO / "models" / "c3net.onnx")
+    assert not old.has_presence and old.predict(np.zeros((240, 320, 3), np.uint8)).presence is None
+
+
+@pytest.mark.slow
+def test_train_pdn_cli_writes_a_loadable_detector_and_resumes(tmp_path: Path):
+    from uav_tracker.perception.pdn import PdnConfig, PdnDetector
+
+    out = tmp_path / "pdn"
+    args = ["train-pdn", "--data", "synthetic:0:6", "--val", "synthetic:1:4", "--epochs", "1", "--batch", "4",
+            "--samples-per-epoch", "8", "--val-samples", "6", "--workers", "0", "--no-progress", "--out", str(out)]
+    r = _run_cli(args)
+    assert r.returncode == 0, r.stderr[-2000:]
+    for name in ("last.pt", "best.pt", "history.json", "pdn.onnx", "summary.json"):
+        assert (out / name).is_file(), name
+    args[args.index("--epochs") + 1] = "2"
+    r = _run_cli([*args, "--resume"])
+    assert r.returncode == 0, r.stderr[-2000:]
+    hist = json.loads((out / "history.json").read_text())
+    assert [h["epoch"] for h in hist] == [1, 2] and "val_ap50" in hist[0]
+    det = PdnDetector(PdnConfig(model_path=out / "pdn.onnx", score_threshold=0.01))
+    d = det.detect(np.zeros((240, 320, 3), np.uint8))
+    assert np.isfinite(d.boxes_xywh).all()
+    r = _run_cli(["train-pdn", "--data", "/no/such/scene", "--out", str(out)])
+    assert r.returncode == 2 and "no/such/scene" in r.stderr

@@ -90,7 +90,7 @@ def test_motion_compensation_keeps_tracks_through_a_fast_pan() -> None:
     assert len(ids_plain) > 1  # without compensation the IoU association loses the person each frame
 
 
-@pytest.mark.parametrize("method", ["hog", "tinyyolo"])
+@pytest.mark.parametrize("method", ["hog", "tinyyolo", "pdn"])
 def test_each_baseline_on_a_short_synthetic_scene(method: str, synthetic_views: list, request) -> None:
     cfg = DetectorMethodConfig()
     if method == "tinyyolo":

@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import importlib
 
-COMMAND_MODULES = ("scene", "dataset", "train", "export", "explain", "sitl_cmd", "replay", "eval")
+COMMAND_MODULES = ("scene", "dataset", "train", "train_pdn", "export", "explain", "sitl_cmd", "replay", "eval")
 
 
 def register(sub: argparse._SubParsersAction) -> None:

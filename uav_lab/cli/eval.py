@@ -70,6 +70,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--yolo-dir", default=str(repo.parent / "shared" / "models" / "yolov3-tiny"),
                    help="folder with yolov3-tiny.cfg + yolov3-tiny.weights (default ../shared/models/yolov3-tiny)")
     p.add_argument("--yolo-cfg", default=None, help="YOLOv3-tiny cfg file (overrides --yolo-dir's)")
+    p.add_argument("--pdn-model", default=None, help="PDN ONNX file (default: the shipped models/pdn.onnx)")
     p.add_argument("--yolo-weights", default=None, help="YOLOv3-tiny weights file (overrides --yolo-dir's)")
     p.add_argument("--windows", type=int, default=4, help="Table 2: random windows per frame (default 4)")
     p.add_argument("--stride", type=int, default=2, help="Table 2: every Nth frame (default 2)")
@@ -104,7 +105,7 @@ def settings_from_args(args: argparse.Namespace) -> EvalSettings:
         tables=tables,
         jobs=args.jobs,
         method_settings=MethodSettings(model=args.model, yolo_dir=args.yolo_dir, yolo_cfg=args.yolo_cfg,
-                                       yolo_weights=args.yolo_weights),
+                                       yolo_weights=args.yolo_weights, pdn_model=args.pdn_model),
         windows_per_frame=args.windows,
         still_stride=args.stride,
         computing_frames=args.computing_frames,

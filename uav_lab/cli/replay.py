@@ -11,6 +11,7 @@ from typing import Any
 from uav_lab.cli._scene_args import add_scene_arguments, add_vehicle_arguments, scene_spec_from_args
 from uav_tracker.cli._log_args import open_log
 from uav_tracker.cli.run import add_controller_arguments, controller_config_from_args
+from uav_tracker.perception.names import DETECTOR_METHODS
 
 EPILOG = """examples:
   uav-tracker replay synthetic --frames 300                 # the README's main job
@@ -47,13 +48,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_vehicle_arguments(p)
     p.add_argument(
         "--method",
-        choices=("c3net", "hog", "tinyyolo", "oracle", "static"),
+        choices=("c3net", *DETECTOR_METHODS, "oracle", "static"),
         default="c3net",
-        help="steering: c3net (default), hog / tinyyolo (detector + SORT baselines), oracle (true centroid) "
+        help="steering: c3net (default), hog / tinyyolo / pdn (detector + SORT baselines), oracle (true centroid) "
         "or static (camera never moves)",
     )
     p.add_argument("--yolo-dir", default=str(DEFAULT_YOLO_DIR),
                    help="tinyyolo: folder with yolov3-tiny.cfg + yolov3-tiny.weights (default: ../shared/models)")
+    p.add_argument("--pdn-model", type=Path, default=None, help="pdn: the PDN ONNX file (default models/pdn.onnx)")
     add_controller_arguments(p)
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
@@ -78,7 +80,8 @@ def main(args: argparse.Namespace) -> int:
     )
     from uav_tracker.perception.methods import DetectorMethodConfig
 
-    detectors = DetectorMethodConfig(yolo_dir=Path(args.yolo_dir))
+    detectors = DetectorMethodConfig(yolo_dir=Path(args.yolo_dir),
+                                     **({"pdn_model": args.pdn_model} if args.pdn_model else {}))
     factory = steering_factory(
         args.method, model=args.model, backend=args.backend, threads=args.threads, detectors=detectors
     )

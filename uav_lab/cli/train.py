@@ -51,6 +51,13 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--paste-fraction", type=float, default=0.3,
                    help="share of non-empty windows made by copy-paste onto clean plates (default 0.3)")
     p.add_argument("--no-copy-paste", action="store_true", help="disable copy-paste augmentation")
+    p.add_argument("--presence", action="store_true",
+                   help="add the presence output (P(a target is visible), BCE beside the Euclidean loss); with "
+                        "--init from a two-output model the presence head starts fresh")
+    p.add_argument("--presence-weight", type=float, default=0.2, help="weight of the presence BCE (default 0.2)")
+    p.add_argument("--plateau-patience", type=int, default=2,
+                   help="epochs without a better validation loss before the learning rate halves (default 2); "
+                        "it never stops training")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_train)
 
@@ -71,6 +78,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _train(args: argparse.Namespace) -> int:
     from uav_lab.training.data import SamplerConfig, parse_data_spec
     from uav_lab.training.train import TrainConfig, train
+    from uav_tracker.model.config import C3NetConfig
 
     empty = args.empty_fraction
     rest = 1.0 - empty
@@ -83,6 +91,8 @@ def _train(args: argparse.Namespace) -> int:
         bf16=None if args.precision == "auto" else args.precision == "bf16",
         workers=args.workers, resume=args.resume, init=args.init, max_steps=args.max_steps,
         copy_paste=not args.no_copy_paste, progress=not args.no_progress,
+        model=C3NetConfig(presence=args.presence), presence_weight=args.presence_weight,
+        plateau_patience=args.plateau_patience,
         sampler=SamplerConfig(
             category_weights=(empty, rest * 3 / 7, rest * 4 / 7), paste_fraction=args.paste_fraction
         ),

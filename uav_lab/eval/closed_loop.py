@@ -22,7 +22,7 @@ from uav_lab.eval.methods import MethodSettings, steering_factory
 from uav_tracker.geometry.camera import CameraConfig
 from uav_tracker.recording import NullRecorder, StepRecord, TruthRecord
 
-METHOD_COST = {"hog": 100.0, "tinyyolo": 70.0, "c3net": 3.0}
+METHOD_COST = {"hog": 100.0, "tinyyolo": 70.0, "pdn": 6.0, "c3net": 3.0}
 """Rough ms per frame, to start the longest jobs first."""
 
 

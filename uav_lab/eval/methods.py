@@ -2,8 +2,7 @@
 
 Jobs cross process boundaries, so a method travels as its name plus :class:`MethodSettings`
 (plain paths and numbers) and is built where it runs, for the closed loop by
-:func:`uav_lab.replay.steering_factory` (the one that ``replay`` uses). ``pdn`` is reserved for the
-paper's third baseline (not built yet).
+:func:`uav_lab.replay.steering_factory` (the one that ``replay`` uses).
 """
 
 from __future__ import annotations
@@ -24,8 +23,6 @@ REFERENCE_METHODS = ("oracle", "static")
 PERCEPTION_METHODS = ("c3net", *DETECTOR_METHODS)
 """Methods that see only pixels (they get Table 4 rows)."""
 METHODS = (*PERCEPTION_METHODS, *REFERENCE_METHODS)
-PLANNED_METHODS = ("pdn",)
-"""Named by the paper and issue 10, not built yet."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -38,6 +35,8 @@ class MethodSettings:
     """Folder with ``yolov3-tiny.cfg`` + ``yolov3-tiny.weights``."""
     yolo_cfg: str | None = None
     yolo_weights: str | None = None
+    pdn_model: str | None = None
+    """PDN ONNX file (None: the shipped ``models/pdn.onnx``)."""
     threads: int = 1
     """Inference threads of each job (onnxruntime; OpenCV's are set per worker process)."""
 
@@ -48,14 +47,13 @@ class MethodSettings:
             yolo_cfg=Path(self.yolo_cfg) if self.yolo_cfg else None,
             yolo_weights=Path(self.yolo_weights) if self.yolo_weights else None,
             threads=threads,
+            **({"pdn_model": Path(self.pdn_model)} if self.pdn_model else {}),
         )
 
 
 def check_methods(methods: list[str] | tuple[str, ...]) -> tuple[str, ...]:
     """``methods`` if every name is known; ConfigError naming the first one that is not."""
     for m in methods:
-        if m in PLANNED_METHODS:
-            raise ConfigError(f"method {m!r} (PDN + KF) is not built yet; available: {', '.join(METHODS)}")
         if m not in METHODS:
             raise ConfigError(f"unknown method {m!r}; available: {', '.join(METHODS)}")
     if not methods:

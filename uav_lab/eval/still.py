@@ -40,7 +40,7 @@ class StillJob:
 
     @property
     def cost(self) -> float:
-        return 50.0 * {"hog": 30.0, "tinyyolo": 20.0}.get(self.method, 1.0)
+        return 50.0 * {"hog": 30.0, "tinyyolo": 20.0, "pdn": 2.0}.get(self.method, 1.0)
 
 
 def run_still(job: StillJob) -> dict[str, Any]:

@@ -34,7 +34,7 @@ from sitl.scene import Box, Target
 from uav_lab.training.augment import PhotometricConfig, photometric
 from uav_tracker.errors import ConfigError, DataError
 from uav_tracker.geometry.camera import CameraConfig, VirtualCamera
-from uav_tracker.geometry.truth import view_truth
+from uav_tracker.geometry.truth import ViewTruth, view_truth
 
 log = logging.getLogger(__name__)
 
@@ -339,6 +339,10 @@ class SamplerConfig:
             raise ConfigError(f"window_scale_range must be 0 < lo <= hi, got {self.window_scale_range}")
 
 
+NO_BOXES = np.zeros((0, 4), np.float32)
+"""No person box (empty windows, fixed dataset windows)."""
+
+
 @dataclass(frozen=True, slots=True)
 class Sample:
     """One training window (BGR 320x240), its label and what it is."""
@@ -347,6 +351,9 @@ class Sample:
     label: np.ndarray
     category: str
     source: str
+    boxes: np.ndarray = field(default_factory=lambda: np.zeros((0, 4), np.float32))
+    """Visible people (>50 % inside) as ``(N, 4)`` xywh in the window's output pixels, clipped to it;
+    empty for fixed dataset windows, which carry no boxes (a detector trains on scene windows only)."""
 
 
 class WindowSampler:
@@ -393,7 +400,7 @@ class WindowSampler:
             plate, busy = self.plates[int(rng.integers(len(self.plates)))]
             got = self._plate_window(plate, busy, rng)
             if got is not None:
-                return self._finish(got, np.zeros(2, np.float32), "empty", "plate", rng)
+                return self._finish(got, np.zeros(2, np.float32), "empty", "plate", rng, NO_BOXES)
             i = int(rng.integers(len(scene.images)))
             image, targets, src = scene.images[i], scene.targets[i], scene.name
         elif cat != "empty" and self.cutouts and self.plates and rng.random() < cfg.paste_fraction:
@@ -406,8 +413,8 @@ class WindowSampler:
         else:
             i = int(rng.integers(len(scene.images)))
             image, targets, src = scene.images[i], scene.targets[i], scene.name
-        win_img, label, got = self._window(image, targets, cat, rng)
-        return self._finish(win_img, label, got, src, rng)
+        win_img, label, got, boxes = self._window(image, targets, cat, rng)
+        return self._finish(win_img, label, got, src, rng, boxes)
 
     # --- windows --------------------------------------------------------------------------
     def _window_size(self, frame_wh: tuple[int, int], rng: np.random.Generator) -> tuple[int, int]:
@@ -420,7 +427,7 @@ class WindowSampler:
 
     def _window(
         self, image: np.ndarray, targets: tuple[Target, ...], cat: str, rng: np.random.Generator, tries: int = 12
-    ) -> tuple[np.ndarray, np.ndarray, str]:
+    ) -> tuple[np.ndarray, np.ndarray, str, np.ndarray]:
         fw, fh = image.shape[1], image.shape[0]
         ww, wh = self._window_size((fw, fh), rng)
         cam = VirtualCamera((fw, fh), CameraConfig(window_size=(ww, wh), output_size=OUTPUT_SIZE))
@@ -437,7 +444,7 @@ class WindowSampler:
         assert best is not None
         pitch, yaw, truth, got = best
         img = cam.render(image, pitch, yaw)
-        return img, np.array([truth.label.x, truth.label.y], np.float32), got
+        return img, np.array([truth.label.x, truth.label.y], np.float32), got, window_boxes(truth, OUTPUT_SIZE)
 
     def _plate_window(self, plate: np.ndarray, busy: np.ndarray | None, rng: np.random.Generator,
                       tries: int = 12) -> np.ndarray | None:
@@ -478,14 +485,33 @@ class WindowSampler:
         cat = _category(int(fw.visible[i]), float(label[0]), float(label[1]), self.config.small_max)
         return self._finish(fw.images[i], label, cat, fw.name, rng)
 
-    def _finish(self, img: np.ndarray, label: np.ndarray, cat: str, src: str, rng: np.random.Generator) -> Sample:
+    def _finish(self, img: np.ndarray, label: np.ndarray, cat: str, src: str, rng: np.random.Generator,
+                boxes: np.ndarray = NO_BOXES) -> Sample:
         cfg = self.config
         if cfg.augment:
             if rng.random() < cfg.hflip:
                 img = np.ascontiguousarray(img[:, ::-1])
                 label = label * np.array([-1.0, 1.0], np.float32)
+                if len(boxes):
+                    boxes = boxes.copy()
+                    boxes[:, 0] = img.shape[1] - boxes[:, 0] - boxes[:, 2]
             img = photometric(img, rng, cfg.photometric)
-        return Sample(image=img, label=label.astype(np.float32), category=cat, source=src)
+        return Sample(image=img, label=label.astype(np.float32), category=cat, source=src, boxes=boxes)
+
+
+def window_boxes(truth: ViewTruth, output_size: tuple[int, int]) -> np.ndarray:
+    """The visible people of ``truth`` as xywh boxes in output pixels, clipped to the window."""
+    if not truth.visible:
+        return NO_BOXES
+    win = truth.window
+    sx, sy = output_size[0] / win.width, output_size[1] / win.height
+    out = []
+    for t in truth.visible:
+        b = t.box
+        x0, y0 = max(b.left, win.left), max(b.top, win.top)
+        x1, y1 = min(b.right, win.right), min(b.bottom, win.bottom)
+        out.append(((x0 - win.left) * sx, (y0 - win.top) * sy, (x1 - x0) * sx, (y1 - y0) * sy))
+    return np.asarray(out, np.float32).reshape(-1, 4)
 
 
 def _category(count: int, x: float, y: float, small_max: float) -> str:

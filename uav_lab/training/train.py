@@ -64,6 +64,9 @@ class TrainConfig:
     init: Path | None = None
     """Start from these weights (a ``.pt`` checkpoint; weights only: fresh optimizer, scheduler and history)."""
     plateau_patience: int = 2
+    """Epochs without a better validation loss before the learning rate is halved (never stops training)."""
+    presence_weight: float = 0.2
+    """Weight of the presence head's binary cross-entropy beside the Euclidean loss (models with presence)."""
     max_steps: int | None = None
     """Stop each epoch after this many steps (tests, smoke runs)."""
     copy_paste: bool = True
@@ -98,7 +101,20 @@ class TrainConfig:
 
 def euclidean_loss(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
     """Mean over the batch of the per-sample L2 distance (eps keeps the gradient finite at 0)."""
-    return torch.sqrt(((pred - target) ** 2).sum(dim=1) + 1e-8).mean()
+    return torch.sqrt(((pred[:, :2] - target[:, :2]) ** 2).sum(dim=1) + 1e-8).mean()
+
+
+def presence_loss(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """Binary cross-entropy of the presence output (column 2) against "a target is visible" (target column 2)."""
+    return torch.nn.functional.binary_cross_entropy(pred[:, 2].clamp(1e-6, 1 - 1e-6), target[:, 2])
+
+
+def c3net_loss(pred: torch.Tensor, target: torch.Tensor, presence_weight: float) -> torch.Tensor:
+    """The paper's Euclidean loss, plus the weighted presence BCE when the model has a presence output."""
+    loss = euclidean_loss(pred, target)
+    if pred.shape[1] > 2:
+        loss = loss + presence_weight * presence_loss(pred, target)
+    return loss
 
 
 class WindowDataset(Dataset):
@@ -112,8 +128,10 @@ class WindowDataset(Dataset):
         return 2**62
 
     def __getitem__(self, g: int) -> tuple[torch.Tensor, torch.Tensor]:
+        """Image and target ``(x, y, visible)``: the label and 1 when at least one target is visible."""
         s = self.sampler(np.random.default_rng([self.seed, int(g)]))
-        return torch.from_numpy(preprocess(s.image)[0]), torch.from_numpy(s.label)
+        target = np.append(s.label, np.float32(s.category != "empty")).astype(np.float32)
+        return torch.from_numpy(preprocess(s.image)[0]), torch.from_numpy(target)
 
 
 class EpochSampler(Sampler[int]):
@@ -164,11 +182,25 @@ def predict_images(model: C3Net, images: np.ndarray, device: torch.device, batch
     return np.concatenate(out) if out else np.zeros((0, 2), np.float32)
 
 
-def validation_metrics(pred: np.ndarray, val: ValSet) -> dict[str, float]:
-    """Euclidean loss, per-component mean/max error on windows with targets, and max |output| on empty ones."""
+def validation_metrics(pred: np.ndarray, val: ValSet, presence_weight: float = 0.2) -> dict[str, float]:
+    """Euclidean loss, per-component mean/max error on windows with targets, and max |output| on empty ones.
+
+    With a presence output (``pred`` ``Nx3``): its BCE and accuracy at 0.5 too, and ``val_loss`` is
+    the Euclidean loss plus ``presence_weight`` x BCE (the training objective).
+    """
+    presence = pred[:, 2] if pred.shape[1] > 2 else None
+    pred = pred[:, :2]
     err = np.abs(pred - val.labels)
     full = ~val.empty
-    m: dict[str, float] = {"val_loss": float(np.sqrt(((pred - val.labels) ** 2).sum(1)).mean())}
+    euclid = float(np.sqrt(((pred - val.labels) ** 2).sum(1)).mean())
+    m: dict[str, float] = {"val_loss": euclid}
+    if presence is not None:
+        seen = (~val.empty).astype(np.float64)
+        p = np.clip(presence.astype(np.float64), 1e-6, 1 - 1e-6)
+        bce = float(-(seen * np.log(p) + (1 - seen) * np.log(1 - p)).mean())
+        m.update(val_euclidean=euclid, val_presence_bce=bce,
+                 val_presence_acc=float(((presence >= 0.5) == (seen > 0.5)).mean()),
+                 val_loss=euclid + presence_weight * bce)
     if full.any():
         m.update(val_mean_x=float(err[full, 0].mean()), val_mean_y=float(err[full, 1].mean()),
                  val_max_x=float(err[full, 0].max()), val_max_y=float(err[full, 1].max()))
@@ -243,11 +275,19 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     elif cfg.resume:
         log.warning("--resume: %s not found, starting fresh", last_path)
     if cfg.init is not None and start_epoch == 0:
+        init_state = load_checkpoint(cfg.init).model.state_dict()
+        new_head = cfg.model.presence and not any(k.startswith("presence_head.") for k in init_state)
         try:
-            model.load_state_dict(load_checkpoint(cfg.init).model.state_dict())
+            missing, _ = model.load_state_dict(init_state, strict=not new_head)
         except RuntimeError as e:  # another architecture: shapes or keys differ
             raise ConfigError(f"--init {cfg.init}: its network does not match the configured one ({e})") from e
-        log.info("initialised weights from %s", cfg.init)
+        if new_head:
+            if any(not k.startswith("presence_head.") for k in missing):
+                raise ConfigError(f"--init {cfg.init}: its network does not match the configured one "
+                                  f"(missing {missing})")
+            log.info("initialised weights from %s; the presence head starts fresh", cfg.init)
+        else:
+            log.info("initialised weights from %s", cfg.init)
 
     net: torch.nn.Module = model
     if distributed:
@@ -291,7 +331,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             x, y = x.to(device, non_blocking=True), y.to(device, non_blocking=True)
             with torch.autocast(device_type="cpu", dtype=torch.bfloat16, enabled=use_bf16):
                 pred = net(x)
-            loss = euclidean_loss(pred.float(), y)
+            loss = c3net_loss(pred.float(), y, cfg.presence_weight)
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             optimizer.step()
@@ -305,7 +345,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             train_loss = float(t.item()) / world
         metrics: dict[str, float] = {}
         if is_main and val_set is not None:
-            metrics = validation_metrics(predict_images(model, val_set.images, device), val_set)
+            metrics = validation_metrics(predict_images(model, val_set.images, device), val_set, cfg.presence_weight)
         val_loss = metrics.get("val_loss", train_loss)
         if distributed:
             t = torch.tensor([val_loss], dtype=torch.float64)

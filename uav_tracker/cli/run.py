@@ -15,6 +15,7 @@ from uav_tracker.cli._log_args import add_log_arguments, open_log
 from uav_tracker.control import CONTROL_MODES
 from uav_tracker.errors import ConfigError
 from uav_tracker.geometry import FieldOfView, vertical_fov_deg
+from uav_tracker.perception.names import DETECTOR_METHODS
 
 if TYPE_CHECKING:
     from uav_tracker.controller import ControllerConfig
@@ -95,11 +96,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_controller_arguments(p)
     p.add_argument(
         "--method",
-        choices=("c3net", "hog", "tinyyolo", "static"),
+        choices=("c3net", *DETECTOR_METHODS, "static"),
         default="c3net",
-        help="steering: c3net (default), hog / tinyyolo (detector + SORT baselines; tinyyolo needs --yolo-dir "
-        "or --yolo-cfg + --yolo-weights) or static (hold the gimbal: a link check)",
+        help="steering: c3net (default), hog / tinyyolo / pdn (detector + SORT baselines; tinyyolo needs "
+        "--yolo-dir or --yolo-cfg + --yolo-weights) or static (hold the gimbal: a link check)",
     )
+    p.add_argument("--pdn-model", default=None, help="pdn: the PDN ONNX file (default: the shipped models/pdn.onnx)")
     p.add_argument("--yolo-dir", default=None, help="tinyyolo: folder with yolov3-tiny.cfg + yolov3-tiny.weights")
     p.add_argument("--yolo-cfg", default=None, help="tinyyolo: the cfg file (overrides --yolo-dir's)")
     p.add_argument("--yolo-weights", default=None, help="tinyyolo: the weights file (overrides --yolo-dir's)")
@@ -229,10 +231,12 @@ def _steering(args: argparse.Namespace) -> SteeringMethod:
 
     if args.method == "static":
         return StaticSteering()
-    if args.method in ("hog", "tinyyolo"):
+    if args.method in DETECTOR_METHODS:
         from uav_tracker.perception.methods import DetectorMethodConfig, detector_steering
 
         paths = {k: Path(v) if v else None for k, v in
                  (("yolo_dir", args.yolo_dir), ("yolo_cfg", args.yolo_cfg), ("yolo_weights", args.yolo_weights))}
+        if args.pdn_model:
+            paths["pdn_model"] = Path(args.pdn_model)
         return detector_steering(args.method, DetectorMethodConfig(threads=args.threads, **paths))
     return C3NetSteering.from_path(args.model, backend=args.backend, threads=args.threads)

@@ -17,6 +17,8 @@ class C3NetConfig:
     Dropout ``dropout_features`` follows block ``dropout_after`` (1-based). The controller multiplies the
     channel means of the last two blocks into an activity map, flattens it and applies the dense layers
     ``dense`` (LeakyReLU + dropout ``dropout_dense`` between), then a 2-unit tanh output.
+    With ``presence`` a second small head on the same activity map (``presence_hidden`` units) gives a
+    third output, the probability that at least one target is visible; the displacement is unchanged.
     """
 
     input_size: tuple[int, int] = (320, 240)
@@ -29,6 +31,8 @@ class C3NetConfig:
     dense: tuple[int, ...] = (100, 50, 10)
     dropout_dense: float = 0.2
     leaky_slope: float = 0.01
+    presence: bool = False
+    presence_hidden: int = 16
 
     def __post_init__(self) -> None:
         n = len(self.channels)
@@ -50,6 +54,8 @@ class C3NetConfig:
                 raise ConfigError(f"{name}={v} must be in [0, 1)")
         if not self.dense or any(d <= 0 for d in self.dense):
             raise ConfigError(f"dense sizes must be positive, got {self.dense}")
+        if self.presence_hidden <= 0:
+            raise ConfigError(f"presence_hidden must be positive, got {self.presence_hidden}")
         w, h = self.input_size
         if w <= 0 or h <= 0:
             raise ConfigError(f"input_size must be positive, got {self.input_size}")

@@ -22,6 +22,20 @@ log = logging.getLogger(__name__)
 OPSET = 17
 INPUT_NAME = "image"
 OUTPUT_NAME = "displacement"
+PRESENCE_NAME = "presence"
+"""Second output of a model with a presence head: ``Nx1`` P(at least one target visible)."""
+
+
+class _SplitPresence(torch.nn.Module):
+    """A presence C3Net's ``Nx3`` output as two named ONNX outputs (``displacement`` ``Nx2``, ``presence`` ``Nx1``)."""
+
+    def __init__(self, model: C3Net) -> None:
+        super().__init__()
+        self.model = model
+
+    def forward(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        out = self.model(x)
+        return out[:, :2], out[:, 2:]
 
 
 @dataclass(frozen=True, slots=True)
@@ -57,12 +71,14 @@ def export_onnx(model: C3Net, out: str | Path, *, metadata: dict[str, str] | Non
     model = model.eval().float().cpu()
     w, h = model.config.input_size
     buf = io.BytesIO()
+    names = [OUTPUT_NAME, PRESENCE_NAME] if model.config.presence else [OUTPUT_NAME]
+    graph: torch.nn.Module = _SplitPresence(model) if model.config.presence else model
     # The TorchScript exporter: the torch.export-based one needs onnxscript, not a dependency here.
     with torch.no_grad(), warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)
         torch.onnx.export(
-            model, (torch.zeros(1, 3, h, w),), buf, input_names=[INPUT_NAME], output_names=[OUTPUT_NAME],
-            opset_version=OPSET, dynamic_axes={INPUT_NAME: {0: "batch"}, OUTPUT_NAME: {0: "batch"}},
+            graph, (torch.zeros(1, 3, h, w),), buf, input_names=[INPUT_NAME], output_names=names,
+            opset_version=OPSET, dynamic_axes={INPUT_NAME: {0: "batch"}} | {n: {0: "batch"} for n in names},
             do_constant_folding=True, dynamo=False,
         )
     # Graph optimisation at the portable level (constant folding, redundant node elimination);
@@ -77,7 +93,8 @@ def export_onnx(model: C3Net, out: str | Path, *, metadata: dict[str, str] | Non
     tmp.unlink()
     proto.producer_name = "uav-tracker"
     for k, v in {"input": "RGB float32 1x3x240x320 in [0,1] (uav_tracker.model.preprocess)",
-                 "output": "normalised displacement (x right, y down) in [-1,1]",
+                 "output": "normalised displacement (x right, y down) in [-1,1]"
+                 + ("; presence: P(at least one target visible)" if model.config.presence else ""),
                  "config": str(model.config.to_dict()), **(metadata or {})}.items():
         entry = proto.metadata_props.add()
         entry.key, entry.value = k, str(v)

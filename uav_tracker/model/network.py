@@ -23,6 +23,9 @@ class ConvBlock(nn.Sequential):
 class C3Net(nn.Module):
     """C3Net: RGB ``Nx3xHxW`` in [0, 1] -> ``Nx2`` normalised displacement in [-1, 1].
 
+    With ``config.presence`` the output is ``Nx3``: the displacement and the probability that at
+    least one target is visible (sigmoid of a second head on the activity map).
+
     After :meth:`forward`, ``last_activity`` holds the ``NxHaxWa`` activity map (B5 mean x B6 mean)
     and ``last_features`` the per-block maps, for explanations.
     """
@@ -46,6 +49,12 @@ class C3Net(nn.Module):
             din = d
         layers += [nn.Linear(din, 2), nn.Tanh()]
         self.head = nn.Sequential(*layers)
+        self.presence_head: nn.Module | None = None
+        if cfg.presence:
+            self.presence_head = nn.Sequential(
+                nn.Linear(aw * ah, cfg.presence_hidden), nn.LeakyReLU(cfg.leaky_slope),
+                nn.Linear(cfg.presence_hidden, 1),
+            )
         sizes = cfg.feature_sizes()
         self._resize_b5 = sizes[-2] != sizes[-1]
         self.keep_maps = False
@@ -71,7 +80,11 @@ class C3Net(nn.Module):
         if self.keep_maps:
             self.last_activity = act
             self.last_features = feats
-        return self.head(act.flatten(1))
+        flat = act.flatten(1)
+        out = self.head(flat)
+        if self.presence_head is None:
+            return out
+        return torch.cat([out, torch.sigmoid(self.presence_head(flat))], dim=1)
 
 
 def parameter_count(model: nn.Module) -> int:

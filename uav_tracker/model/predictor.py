@@ -52,8 +52,7 @@ class Predictor(ABC):
 
     def predict(self, image_bgr: np.ndarray) -> Displacement:
         """The displacement for one BGR uint8 frame of any size."""
-        out = self._checked(self._run(preprocess(image_bgr, size=self.input_size)))
-        return Displacement(float(out[0, 0]), float(out[0, 1]))
+        return _displacement(self._checked(self._run(preprocess(image_bgr, size=self.input_size))))
 
     def predict_timed(self, image_bgr: np.ndarray) -> tuple[Displacement, dict[str, float]]:
         """:meth:`predict`, with the time of each stage in ms.
@@ -66,10 +65,13 @@ class Predictor(ABC):
         t1 = time.perf_counter_ns()
         out = self._checked(self._run(batch))
         t2 = time.perf_counter_ns()
-        return Displacement(float(out[0, 0]), float(out[0, 1])), {"resize": (t1 - t0) / 1e6, "infer": (t2 - t1) / 1e6}
+        return _displacement(out), {"resize": (t1 - t0) / 1e6, "infer": (t2 - t1) / 1e6}
 
     def predict_batch(self, images: Sequence[np.ndarray] | np.ndarray) -> np.ndarray:
-        """Displacements ``Nx2`` (float32) for a sequence (or ``NxHxWx3`` array) of BGR uint8 frames."""
+        """Displacements ``Nx2`` (float32) for a sequence (or ``NxHxWx3`` array) of BGR uint8 frames.
+
+        A model with a presence output gives ``Nx3`` (the third column: P(a target is visible)).
+        """
         if len(images) == 0:
             raise FrameError("predict_batch needs at least one image")
         batch = np.concatenate([preprocess(im, size=self.input_size) for im in images])
@@ -83,14 +85,26 @@ class Predictor(ABC):
     def input_size(self) -> tuple[int, int]:
         return INPUT_SIZE
 
+    @property
+    def has_presence(self) -> bool:
+        """True when the model also outputs the probability that a target is visible."""
+        return False
+
     def _checked(self, out: np.ndarray) -> np.ndarray:
-        """``out`` as float32, or ModelError naming the model when it is not finite ``Nx2``."""
+        """``out`` as float32, or ModelError naming the model when it is not finite ``Nx2`` (``Nx3`` with presence)."""
         out = np.asarray(out, dtype=np.float32)
-        if out.ndim != 2 or out.shape[1] != 2:
-            raise ModelError(f"{self.path}: model output has shape {out.shape}, expected Nx2")
+        cols = 3 if self.has_presence else 2
+        if out.ndim != 2 or out.shape[1] != cols:
+            raise ModelError(f"{self.path}: model output has shape {out.shape}, expected Nx{cols}")
         if not np.isfinite(out).all():
             raise ModelError(f"{self.path}: model produced a non-finite output {out.tolist()[:4]}")
         return out
+
+
+def _displacement(out: np.ndarray) -> Displacement:
+    """Row 0 of a checked output: ``(x, y)`` or ``(x, y, presence)``."""
+    row = out[0]
+    return Displacement(float(row[0]), float(row[1]), float(row[2]) if len(row) > 2 else None)
 
 
 class OnnxPredictor(Predictor):
@@ -121,6 +135,10 @@ class OnnxPredictor(Predictor):
         if len(inputs) != 1:
             raise ModelError(f"{self.path}: expected one input, the model has {len(inputs)}")
         self._input = inputs[0].name
+        outputs = [o.name for o in self._session.get_outputs()]
+        if outputs not in (["displacement"], ["displacement", "presence"]):
+            raise ModelError(f"{self.path}: not a C3Net model (outputs {outputs}, expected displacement [+ presence])")
+        self._presence = len(outputs) == 2
         shape = inputs[0].shape
         h, w = shape[2], shape[3]
         self._size = (w, h) if isinstance(w, int) and isinstance(h, int) else INPUT_SIZE
@@ -132,8 +150,13 @@ class OnnxPredictor(Predictor):
     def input_size(self) -> tuple[int, int]:
         return self._size
 
+    @property
+    def has_presence(self) -> bool:
+        return self._presence
+
     def _run(self, batch: np.ndarray) -> np.ndarray:
-        return self._session.run(None, {self._input: batch})[0]
+        outs = self._session.run(None, {self._input: batch})
+        return outs[0] if len(outs) == 1 else np.concatenate(outs, axis=1)
 
 
 class TorchPredictor(Predictor):
@@ -159,6 +182,10 @@ class TorchPredictor(Predictor):
     @property
     def input_size(self) -> tuple[int, int]:
         return self.config.input_size
+
+    @property
+    def has_presence(self) -> bool:
+        return self.config.presence
 
     def _run(self, batch: np.ndarray) -> np.ndarray:
         with self._torch.inference_mode():

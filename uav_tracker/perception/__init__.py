@@ -9,25 +9,10 @@ seam, so the controller, the replay and the evaluation run them exactly like C3N
 * :mod:`.yolo` -- YOLOv3-tiny COCO (class person) on OpenCV DNN;
 * :mod:`.sort` -- the SORT tracker (Kalman filter per box, IoU + linear assignment, birth/death);
 * :mod:`.steering` -- :class:`DetectorSteering`, detector + SORT as a steering method;
-* :mod:`.methods` -- the methods by name (``hog``, ``tinyyolo``; PDN's place is described there).
+* :mod:`.pdn` -- the PDN, a small detection network trained here (``models/pdn.onnx``, onnxruntime);
+* :mod:`.methods` -- the methods by name (``hog``, ``tinyyolo``, ``pdn``).
 
 Nothing here imports torch or the simulator.
+The package itself imports nothing, so the CLI can list :data:`.names.DETECTOR_METHODS` without
+loading OpenCV, scipy or onnxruntime; import the modules you use.
 """
-
-from uav_tracker.perception.detection import Detections, Detector
-from uav_tracker.perception.methods import DETECTOR_METHODS, DetectorMethodConfig, build_detector, detector_steering
-from uav_tracker.perception.sort import SortConfig, SortTracker, Track
-from uav_tracker.perception.steering import DetectorSteering
-
-__all__ = [
-    "DETECTOR_METHODS",
-    "Detections",
-    "Detector",
-    "DetectorMethodConfig",
-    "DetectorSteering",
-    "SortConfig",
-    "SortTracker",
-    "Track",
-    "build_detector",
-    "detector_steering",
-]

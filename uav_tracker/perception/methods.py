@@ -1,10 +1,9 @@
-"""The detector + tracker steering methods by name: ``hog`` and ``tinyyolo``.
+"""The detector + tracker steering methods by name: ``hog``, ``tinyyolo`` and ``pdn``.
 
 A new baseline is one more entry here and a :class:`uav_tracker.perception.detection.Detector`
-of its own. The paper's third baseline, **PDN + KF** (a small pedestrian detection network trained
-on the same 320x240 windows as C3Net, run through onnxruntime like C3Net, shipped as
-``models/pdn.onnx``), is not built yet: it will be ``"pdn"`` in :data:`DETECTOR_METHODS`, a
-``PdnDetector`` in ``uav_tracker/perception/pdn.py`` and a branch in :func:`build_detector`.
+of its own. ``pdn`` is the paper's third baseline, **PDN + KF**: a small pedestrian detection
+network trained here on the same 320x240 windows as C3Net (``uav-tracker train-pdn``), shipped as
+``models/pdn.onnx`` and run through onnxruntime like C3Net (:mod:`uav_tracker.perception.pdn`).
 """
 
 from __future__ import annotations
@@ -15,12 +14,11 @@ from pathlib import Path
 from uav_tracker.errors import ConfigError
 from uav_tracker.perception.detection import Detector
 from uav_tracker.perception.hog import HogConfig, HogDetector
+from uav_tracker.perception.names import DETECTOR_METHODS
+from uav_tracker.perception.pdn import DEFAULT_PDN_PATH, PdnConfig, PdnDetector
 from uav_tracker.perception.sort import SortConfig
 from uav_tracker.perception.steering import DetectorSteering
 from uav_tracker.perception.yolo import YoloConfig, YoloDetector
-
-DETECTOR_METHODS = ("hog", "tinyyolo")
-"""Steering methods made of a detector and SORT ("pdn" joins them once models/pdn.onnx exists)."""
 
 # SORT's birth / death and the camera-motion compensation, chosen by closed-loop replays on the
 # training frames (S2L2 0-289, ideal gimbal; benchmarks/tune_detectors.py --closed-loop). In this
@@ -35,6 +33,11 @@ YOLO_SORT = SortConfig(min_hits=1, max_age=3, iou_threshold=0.3)
 """SORT settings of tinyYOLO + KF (14.10 targets, 19.2 px on the training frames)."""
 YOLO_MOTION_COMPENSATION = True
 """tinyYOLO + KF with camera-motion compensation (13.82 targets without)."""
+PDN_SORT = SortConfig(min_hits=1, max_age=3, iou_threshold=0.3)
+"""SORT settings of PDN + KF (see PDN_SCORE_THRESHOLD for how they were chosen)."""
+PDN_MOTION_COMPENSATION = True
+PDN_SCORE_THRESHOLD = 0.3
+"""PDN's centre-probability threshold."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -51,6 +54,10 @@ class DetectorMethodConfig:
     yolo_weights: Path | None = None
     yolo_input_size: tuple[int, int] | None = None
     yolo_conf_threshold: float | None = None
+    pdn_model: Path = DEFAULT_PDN_PATH
+    pdn_score_threshold: float = PDN_SCORE_THRESHOLD
+    pdn_sort: SortConfig = PDN_SORT
+    pdn_motion_compensation: bool = PDN_MOTION_COMPENSATION
     hog_sort: SortConfig = HOG_SORT
     yolo_sort: SortConfig = YOLO_SORT
     hog_motion_compensation: bool = HOG_MOTION_COMPENSATION
@@ -76,7 +83,7 @@ class DetectorMethodConfig:
 
 
 def build_detector(method: str, config: DetectorMethodConfig | None = None) -> Detector:
-    """The detector of ``method`` (``hog`` or ``tinyyolo``); ModelError for missing model files."""
+    """The detector of ``method`` (``hog``, ``tinyyolo`` or ``pdn``); ModelError for missing model files."""
     config = config or DetectorMethodConfig()
     if method == "hog":
         hog = config.hog
@@ -87,16 +94,18 @@ def build_detector(method: str, config: DetectorMethodConfig | None = None) -> D
         return HogDetector(hog)
     if method == "tinyyolo":
         return YoloDetector(config.yolo_config())
+    if method == "pdn":
+        return PdnDetector(PdnConfig(model_path=Path(config.pdn_model), score_threshold=config.pdn_score_threshold,
+                                     threads=config.threads or 1))
     raise ConfigError(f"detector method must be one of {DETECTOR_METHODS}, got {method!r}")
 
 
 def detector_steering(method: str, config: DetectorMethodConfig | None = None) -> DetectorSteering:
     """``method``'s detector with its SORT settings, as a steering method."""
     config = config or DetectorMethodConfig()
-    hog = method == "hog"
-    return DetectorSteering(
-        build_detector(method, config),
-        config.hog_sort if hog else config.yolo_sort,
-        name=method,
-        motion_compensation=config.hog_motion_compensation if hog else config.yolo_motion_compensation,
-    )
+    sort, compensate = {
+        "hog": (config.hog_sort, config.hog_motion_compensation),
+        "tinyyolo": (config.yolo_sort, config.yolo_motion_compensation),
+        "pdn": (config.pdn_sort, config.pdn_motion_compensation),
+    }.get(method, (config.yolo_sort, False))
+    return DetectorSteering(build_detector(method, config), sort, name=method, motion_compensation=compensate)

@@ -1,0 +1,33 @@
+"""AP of any detector (PDN, HOG, tinyYOLO) on the same labelled windows of one scene."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from uav_lab.pdn.average_precision import average_precision
+from uav_lab.pdn.train import draw_windows, eval_sampler_config
+from uav_lab.training.data import DataSpec, build_sampler
+from uav_tracker.perception.detection import Detector
+
+
+def build(detector: str, model: Path | None = None, yolo_dir: Path | None = None) -> Detector:
+    """The detector by name; PDN boxes are scored before NMS's score cut (threshold 0.05) for a full PR curve."""
+    from uav_tracker.perception.methods import DetectorMethodConfig, build_detector
+
+    if detector == "pdn":
+        from uav_tracker.perception.pdn import DEFAULT_PDN_PATH, PdnConfig, PdnDetector
+
+        return PdnDetector(PdnConfig(model_path=model or DEFAULT_PDN_PATH, score_threshold=0.05))
+    return build_detector(detector, DetectorMethodConfig(yolo_dir=yolo_dir))
+
+
+def detector_ap(detector: str, spec: DataSpec, *, windows: int = 300, seed: int = 0, model: Path | None = None,
+                yolo_dir: Path | None = None) -> dict[str, Any]:
+    """One row: scene, detector, AP@0.5, AP, recall@0.5 on ``windows`` camera-like windows (no augmentation)."""
+    sampler = build_sampler([spec], config=eval_sampler_config(), copy_paste=False).sampler
+    wins = draw_windows(sampler, windows, seed)
+    det = build(detector, model, yolo_dir)
+    found = [det.detect(im) for im in wins.images]
+    ap = average_precision(wins.boxes, [d.boxes_xywh for d in found], [d.scores for d in found])
+    return {"scene": spec.name, "detector": detector, **ap.to_dict()}
