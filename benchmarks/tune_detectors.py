@@ -1,4 +1,4 @@
-"""Tune the HOG and tinyYOLO baselines on the TRAINING split only (PETS2009 S2L2 frames 0-289).
+"""Tune the HOG, tinyYOLO and PDN baselines on the TRAINING split only (PETS2009 S2L2 frames 0-289).
 
 The split is the model card's: C3Net trained on S2L2 frames 0-289, so the baselines are tuned on
 the same frames and nothing later (300-359 validation, 370-435 test) is looked at. Windows are
@@ -6,8 +6,8 @@ drawn like ``uav-tracker evaluate`` draws them (random 320x240 views, ``uav_lab.
 every ``--stride``-th frame, with a different seed from the evaluation's.
 
 Stage 1 (still windows): each scan setting (HOG: upscale x pyramid scale x window stride; YOLO:
-input size) runs once with the lowest threshold of the grid; thresholds and NMS IoU are then swept
-on the cached raw candidates. The score is the still-image centroid error of Table 2 (mean of the
+input size; PDN: its one 320x240 input) runs once with the lowest threshold of the grid; thresholds
+and NMS IoU are then swept on the cached raw candidates. The score is the still-image centroid error of Table 2 (mean of the
 mean |error| in x and y, detections' box centres vs the true centroid), the quantity steering
 depends on; recall/precision (centre-in-box) and the time per window are printed beside it. The
 chosen setting is the best score; among settings within 0.005 of it, the one that scans the fewest
@@ -49,6 +49,7 @@ from uav_lab.training.data import DataSpec  # noqa: E402
 from uav_lab.training.evaluate import EvalConfig  # noqa: E402
 from uav_tracker.metrics import StillImageError  # noqa: E402
 from uav_tracker.perception import hog as hog_mod  # noqa: E402
+from uav_tracker.perception import pdn as pdn_mod  # noqa: E402
 from uav_tracker.perception import yolo as yolo_mod  # noqa: E402
 from uav_tracker.perception.detection import Detections  # noqa: E402
 from uav_tracker.perception.sort import SortConfig  # noqa: E402
@@ -68,6 +69,8 @@ HOG_NMS = (0.1, 0.2, 0.3, 0.45)
 YOLO_SIZES = ((416, 320), (512, 384), (640, 480))
 YOLO_THRESHOLDS = (0.05, 0.1, 0.15, 0.2, 0.3, 0.4)
 YOLO_NMS = (0.3, 0.45)
+PDN_THRESHOLDS = (0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5)
+PDN_NMS = (0.3, 0.5)
 SORT_GRID = [
     (SortConfig(min_hits=h, max_age=a), cmc) for cmc, h, a in itertools.product((False, True), (1, 2, 3), (1, 3))
 ]
@@ -147,6 +150,24 @@ def tune_yolo(wins: StillWindows, yolo_dir: Path) -> tuple[list[dict[str, Any]],
     return rows, choose(rows)
 
 
+def tune_pdn(wins: StillWindows, model: Path) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """Stage 1 for the PDN: one pass at the lowest threshold, thresholds and NMS swept on its raw candidates."""
+    rows = []
+    det = pdn_mod.PdnDetector(pdn_mod.PdnConfig(model_path=model, score_threshold=min(PDN_THRESHOLDS)))
+    t0 = time.perf_counter()
+    raw = [det.raw(img) for img in wins.images]
+    ms = (time.perf_counter() - t0) / max(len(wins.images), 1) * 1e3
+    raw_empty = [det.raw(img) for img in wins.empties]
+    for thr, iou in itertools.product(PDN_THRESHOLDS, PDN_NMS):
+        dets = [pdn_mod.select(b, s, thr, iou) for b, s in raw]
+        r = score(wins, dets)
+        fired = [len(pdn_mod.select(b, s, thr, iou)) > 0 for b, s in raw_empty]
+        r.update(ms_per_window=ms, empty_fired=float(np.mean(fired)) if fired else float("nan"),
+                 settings={"input_size": [320, 240], "score_threshold": thr, "nms_iou": iou})
+        rows.append(r)
+    return rows, choose(rows)
+
+
 def scan_cost(settings: dict[str, Any]) -> float:
     """Pixels a setting scans, up to a constant: a timing that does not depend on the machine's load.
 
@@ -214,7 +235,8 @@ def main() -> int:
     p.add_argument("--stride", type=int, default=10, help="every Nth training frame (default 10: 29 frames)")
     p.add_argument("--windows", type=int, default=4, help="random windows per frame (default 4)")
     p.add_argument("--seed", type=int, default=7, help="window seed (default 7; the evaluation uses 123)")
-    p.add_argument("--detectors", nargs="*", default=["hog", "tinyyolo"], help="which to tune")
+    p.add_argument("--detectors", nargs="*", default=["hog", "tinyyolo", "pdn"], help="which to tune")
+    p.add_argument("--pdn-model", type=Path, default=REPO / "models" / "pdn.onnx", help="the PDN ONNX file")
     p.add_argument("--yolo-dir", type=Path, default=REPO.parent / "shared" / "models" / "yolov3-tiny")
     p.add_argument("--threads", type=int, default=1, help="OpenCV threads (default 1)")
     p.add_argument("--top", type=int, default=12, help="grid rows to print per detector")
@@ -241,12 +263,20 @@ def main() -> int:
         rows, best = tune_yolo(wins, args.yolo_dir)
         print_grid("tinyyolo", rows, best, args.top)
         out["tinyyolo"], chosen["tinyyolo"] = rows, best
+    if "pdn" in args.detectors:
+        rows, best = tune_pdn(wins, args.pdn_model)
+        print_grid("pdn", rows, best, args.top)
+        out["pdn"], chosen["pdn"] = rows, best
     if args.closed_loop:
         for name, best in chosen.items():
             st = best["settings"]
             if name == "hog":
                 def factory(st: dict = st) -> Any:
                     return hog_mod.HogDetector(hog_mod.HogConfig(**{**st, "box_fraction": tuple(st["box_fraction"])}))
+            elif name == "pdn":
+                def factory(st: dict = st) -> Any:
+                    return pdn_mod.PdnDetector(pdn_mod.PdnConfig(
+                        model_path=args.pdn_model, score_threshold=st["score_threshold"], nms_iou=st["nms_iou"]))
             else:
                 def factory(st: dict = st) -> Any:
                     return yolo_mod.YoloDetector(yolo_mod.YoloConfig.from_dir(

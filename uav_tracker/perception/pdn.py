@@ -68,6 +68,16 @@ def decode(peaks: np.ndarray, size: np.ndarray, offset: np.ndarray, score_thresh
     return boxes, scores.astype(np.float32)
 
 
+def select(boxes: np.ndarray, scores: np.ndarray, score_threshold: float, nms_iou: float) -> Detections:
+    """The candidates scoring at least ``score_threshold`` that survive NMS at ``nms_iou``."""
+    ok = scores >= score_threshold
+    boxes, scores = boxes[ok], scores[ok]
+    if len(boxes) == 0:
+        return Detections.empty()
+    keep = nms(boxes, scores, nms_iou, score_threshold)
+    return Detections(boxes[keep], scores[keep])
+
+
 class PdnDetector(Detector):
     """The PDN: person boxes in the given image's pixels (the network sees it resized to 320x240)."""
 
@@ -111,14 +121,12 @@ class PdnDetector(Detector):
 
     def detect(self, image_bgr: np.ndarray) -> Detections:
         boxes, scores = self.raw(image_bgr)
-        if len(boxes) == 0:
-            return Detections.empty()
-        keep = nms(boxes, scores, self.config.nms_iou, self.config.score_threshold)
-        boxes, scores = boxes[keep], scores[keep]
+        d = select(boxes, scores, self.config.score_threshold, self.config.nms_iou)
         h, w = image_bgr.shape[:2]
+        if len(d) == 0 or (w, h) == INPUT_SIZE:
+            return d
         sx, sy = w / INPUT_SIZE[0], h / INPUT_SIZE[1]
-        boxes = boxes * np.array([sx, sy, sx, sy], np.float32)
-        return Detections.of(boxes, scores)
+        return Detections.of(d.boxes_xywh * np.array([sx, sy, sx, sy], np.float32), d.scores)
 
     def run_info(self) -> dict[str, Any]:
         c = self.config
