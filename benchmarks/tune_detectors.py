@@ -7,13 +7,13 @@ every ``--stride``-th frame, with a different seed from the evaluation's.
 
 Stage 1 (still windows): each scan setting (HOG: upscale x pyramid scale x window stride; YOLO:
 input size; PDN: its one 320x240 input) runs once with the lowest threshold of the grid; thresholds
-and NMS IoU are then swept on the cached raw candidates. The score is the still-image centroid
-error of Table 2 (mean of the mean |error| in x and y, detections' box centres vs the true
-centroid), the quantity steering depends on; recall/precision (centre-in-box) and the time per
-window are printed beside it. The chosen setting is the best score; among settings within 0.005 of it, the one that scans the fewest
-pixels (:func:`scan_cost`: the choice does not depend on how busy the machine was). HOG's
-``box_fraction`` (the person inside the 64x128 window) is then set from the median ground-truth /
-detection size ratio of the chosen setting's hits.
+and NMS IoU are then swept on the cached raw candidates. The score is the still-image centroid error
+of Table 2 (mean of the mean |error| in x and y, detections' box centres vs the true centroid), the
+quantity steering depends on; recall/precision (centre-in-box) and the time per window are printed
+beside it. The chosen setting is the best score; among settings within 0.005 of it, the one that
+scans the fewest pixels (:func:`scan_cost`: the choice does not depend on how busy the machine was).
+HOG's ``box_fraction`` (the person inside the 64x128 window) is then set from the median ground-
+truth / detection size ratio of the chosen setting's hits.
 
 Stage 2 (``--closed-loop``, slow): with the chosen detector settings, SORT's birth (min_hits),
 death (max_age) and camera-motion compensation (off / on) are chosen by real closed-loop replays
