@@ -272,3 +272,42 @@ def test_train_pdn_cli_writes_a_loadable_detector_and_resumes(tmp_path: Path):
     assert np.isfinite(d.boxes_xywh).all()
     r = _run_cli(["train-pdn", "--data", "/no/such/scene", "--out", str(out)])
     assert r.returncode == 2 and "no/such/scene" in r.stderr
+
+
+def test_fixed_share_sets_how_often_dataset_folders_are_drawn():
+    from uav_lab.training.data import FixedWindows
+
+    rng = np.random.default_rng(4)
+    fixed = FixedWindows(name="hn", images=[np.zeros((240, 320, 3), np.uint8)], labels=np.zeros((1, 2), np.float32),
+                         visible=np.zeros(1, bool))
+    sampler = WindowSampler([_toy_scene(rng)], [fixed], config=SamplerConfig(photometric=NO_PHOTO, fixed_share=0.1))
+    drawn = [sampler(np.random.default_rng([5, i])).source for i in range(400)]
+    assert 0.05 < drawn.count("hn") / len(drawn) < 0.16
+    even = WindowSampler([_toy_scene(rng)], [fixed], config=SamplerConfig(photometric=NO_PHOTO))
+    drawn = [even(np.random.default_rng([5, i])).source for i in range(400)]
+    assert 0.4 < drawn.count("hn") / len(drawn) < 0.6
+    with pytest.raises(ConfigError, match="fixed_share"):
+        SamplerConfig(fixed_share=1.0)
+
+
+def test_mining_keeps_the_plate_windows_the_model_fires_on_worst_first(tmp_path: Path):
+    from uav_lab.training.data import load_dataset_dir
+    from uav_lab.training.hard_negatives import mine, write_dataset
+
+    plate = np.full((576, 768, 3), 60, np.uint8)
+    plate[200:260, 500:540] = 255  # a bright board: what this "model" mistakes for a person
+    sampler = WindowSampler([_toy_scene(np.random.default_rng(6))], plates=[plate],
+                            config=SamplerConfig(photometric=NO_PHOTO))
+    sampler.plates = sampler.plates[:1]  # only the plate with the board
+
+    def fires_on_bright(images: list[np.ndarray]) -> np.ndarray:
+        return np.array([[float((im > 200).mean() * 20), 0.0] for im in images], np.float32)
+
+    found, scores = mine(fires_on_bright, sampler, candidates=200, threshold=0.05, keep=30)
+    assert 0 < len(found) <= 30 and len(scores) > 150
+    assert all((h.image > 200).any() for h in found)
+    assert [h.score for h in found] == sorted((h.score for h in found), reverse=True)
+    out = write_dataset(tmp_path / "hn", found, scores, {"model": "bright"})
+    fw = load_dataset_dir(parse_data_spec(str(out)))
+    assert len(fw.images) == len(found) and not fw.visible.any() and not fw.labels.any()
+    assert json.loads((out / "mining.json").read_text())["kept"] == len(found)

@@ -51,6 +51,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--paste-fraction", type=float, default=0.3,
                    help="share of non-empty windows made by copy-paste onto clean plates (default 0.3)")
     p.add_argument("--no-copy-paste", action="store_true", help="disable copy-paste augmentation")
+    p.add_argument("--fixed-share", type=float, default=None,
+                   help="share of samples from dataset folders (e.g. mined hard negatives) beside scenes "
+                        "(default: a folder counts as one more real source)")
     p.add_argument("--presence", action="store_true",
                    help="add the presence output (P(a target is visible), BCE beside the Euclidean loss); with "
                         "--init from a two-output model the presence head starts fresh")
@@ -60,6 +63,26 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "it never stops training")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_train)
+
+    m = sub.add_parser(
+        "mine-negatives", help="hard negatives: the empty plate windows a model fires on, as a dataset folder",
+        description="Draw many empty windows of the sources' clean plates, score them with the model (largest "
+                    "|output|) and keep the worst as a dataset folder for `uav-tracker train --data DIR`.",
+        epilog="example:\n  uav-tracker mine-negatives models/c3net.onnx --data ../shared/data/PETS2009/S2L2@0:290 "
+               "--data synthetic:1:150 --plates ../shared/data/MOT15/TUD-Stadtmitte --out runs/hard-negatives",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    m.add_argument("model", nargs="?", default=None, help="model .onnx (default: the shipped models/c3net.onnx)")
+    m.add_argument("--data", action="append", required=True, metavar="SPEC",
+                   help="scene whose clean plate is mined: MOT folder[@START:END] or synthetic[:SEED[:FRAMES]]")
+    m.add_argument("--plates", action="append", default=[], metavar="SPEC", help="more plates (repeatable)")
+    m.add_argument("--out", type=Path, required=True, help="dataset folder to write (images/, labels.csv)")
+    m.add_argument("--candidates", type=int, default=20000, help="empty windows to score (default 20000)")
+    m.add_argument("--threshold", type=float, default=0.1, help="keep windows with |output| >= this (default 0.1)")
+    m.add_argument("--keep", type=int, default=1500, help="at most this many, worst first (default 1500)")
+    m.add_argument("--seed", type=int, default=0, help="seed of the window positions (default 0)")
+    m.add_argument("--no-progress", action="store_true", help="no progress bar")
+    m.set_defaults(func=_mine)
 
     e = sub.add_parser(
         "evaluate", help="still-image error table of a model (paper Table 2)", description=__doc__,
@@ -94,12 +117,33 @@ def _train(args: argparse.Namespace) -> int:
         model=C3NetConfig(presence=args.presence), presence_weight=args.presence_weight,
         plateau_patience=args.plateau_patience,
         sampler=SamplerConfig(
-            category_weights=(empty, rest * 3 / 7, rest * 4 / 7), paste_fraction=args.paste_fraction
+            category_weights=(empty, rest * 3 / 7, rest * 4 / 7), paste_fraction=args.paste_fraction,
+            fixed_share=args.fixed_share,
         ),
     )
     summary = train(cfg)
     if summary:
         print(json.dumps(summary, default=str))
+    return 0
+
+
+def _mine(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from uav_lab.training.data import SamplerConfig, build_sampler, parse_data_spec
+    from uav_lab.training.hard_negatives import mine, write_dataset
+    from uav_tracker.model.predictor import load_predictor
+
+    predictor = load_predictor(Path(args.model) if args.model else None, threads=2)
+    specs = [parse_data_spec(s) for s in args.data]
+    plates = [parse_data_spec(s) for s in args.plates]
+    bundle = build_sampler(specs, config=SamplerConfig(augment=True), copy_paste=False, extra_plates=plates)
+    found, scores = mine(predictor.predict_batch, bundle.sampler, candidates=args.candidates,
+                         threshold=args.threshold, keep=args.keep, seed=args.seed, progress=not args.no_progress)
+    meta = {"model": str(predictor.path), "model_hash": predictor.model_hash, "data": args.data, "plates": args.plates,
+            "threshold": args.threshold, "seed": args.seed}
+    write_dataset(args.out, found, scores, meta)
+    print(json.dumps({"kept": len(found), "scored": len(scores), "p99": float(np.percentile(scores, 99))}))
     return 0
 
 

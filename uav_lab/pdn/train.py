@@ -14,6 +14,7 @@ import json
 import logging
 import math
 import time
+import warnings
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -205,8 +206,14 @@ def train_pdn(cfg: PdnTrainConfig) -> dict[str, Any]:
         tr = ck["training"]
         optimizer, scheduler = _optimizer(model, cfg.lr, total_steps)
         optimizer.load_state_dict(tr["optimizer"])
-        scheduler.load_state_dict(tr["scheduler"])
         start_epoch, history = int(tr["epoch"]) + 1, list(tr["history"])
+        # the schedule is a function of the step: continue it at the steps done, whatever --epochs is now
+        for group in optimizer.param_groups:
+            group["initial_lr"] = cfg.lr
+        scheduler.last_epoch = start_epoch * steps_per_epoch - 1
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)  # "scheduler.step() before optimizer.step()": on purpose
+            scheduler.step()
         best_ap, wall_before = float(tr["best_ap"]), float(tr["wall_s"])
         log.info("resumed from %s at epoch %d", last_path, start_epoch + 1)
     elif cfg.resume:

@@ -323,6 +323,9 @@ class SamplerConfig:
     """Window width relative to 320 px (log-uniform): zoom in/out, labels stay exact."""
     synthetic_share: float = 0.4
     """Share of samples drawn from synthetic scenes when real scenes are present too."""
+    fixed_share: float | None = None
+    """Share of samples drawn from dataset folders (e.g. mined hard negatives) when scenes are present too;
+    None: a dataset folder counts as one more real source."""
     hflip: float = 0.5
     photometric: PhotometricConfig = field(default_factory=PhotometricConfig)
     augment: bool = True
@@ -330,6 +333,8 @@ class SamplerConfig:
     def __post_init__(self) -> None:
         if any(w < 0 for w in self.category_weights) or sum(self.category_weights) <= 0:
             raise ConfigError(f"category_weights must be non-negative and not all 0: {self.category_weights}")
+        if self.fixed_share is not None and not 0.0 <= self.fixed_share < 1.0:
+            raise ConfigError(f"fixed_share={self.fixed_share} must be in [0, 1)")
         for name in ("paste_fraction", "plate_empty_fraction", "hflip", "synthetic_share"):
             v = getattr(self, name)
             if not 0.0 <= v <= 1.0:
@@ -381,8 +386,18 @@ class WindowSampler:
         self._source_p = self._source_weights()
 
     def _source_weights(self) -> np.ndarray:
-        """Real and synthetic groups get ``1 - synthetic_share`` and ``synthetic_share`` (when both exist)."""
-        synth = [s.name.startswith("synthetic") for s in self.scenes] + [False] * len(self.fixed)
+        """Real and synthetic groups get ``1 - synthetic_share`` and ``synthetic_share`` (when both exist).
+
+        With ``fixed_share`` the dataset folders first get that share together, the scenes the rest.
+        """
+        fixed_share = self.config.fixed_share
+        if fixed_share is not None and self.fixed and self.scenes:
+            scenes = self._group_weights([s.name.startswith("synthetic") for s in self.scenes])
+            fixed = np.full(len(self.fixed), fixed_share / len(self.fixed))
+            return np.concatenate([scenes * (1.0 - fixed_share), fixed])
+        return self._group_weights([s.name.startswith("synthetic") for s in self.scenes] + [False] * len(self.fixed))
+
+    def _group_weights(self, synth: list[bool]) -> np.ndarray:
         n_syn, n_real = sum(synth), len(synth) - sum(synth)
         if n_syn == 0 or n_real == 0:
             return np.full(len(synth), 1.0 / len(synth))
@@ -445,6 +460,15 @@ class WindowSampler:
         pitch, yaw, truth, got = best
         img = cam.render(image, pitch, yaw)
         return img, np.array([truth.label.x, truth.label.y], np.float32), got, window_boxes(truth, OUTPUT_SIZE)
+
+    def plate_window(self, rng: np.random.Generator) -> tuple[np.ndarray, int] | None:
+        """An empty window (no augmentation) of a random clean plate and the plate's index; None if none fits."""
+        if not self.plates:
+            return None
+        k = int(rng.integers(len(self.plates)))
+        plate, busy = self.plates[k]
+        img = self._plate_window(plate, busy, rng)
+        return None if img is None else (img, k)
 
     def _plate_window(self, plate: np.ndarray, busy: np.ndarray | None, rng: np.random.Generator,
                       tries: int = 12) -> np.ndarray | None:
