@@ -7,8 +7,10 @@ One :meth:`Controller.step` per frame, in lock-step with the source:
 2. steering gives a normalised displacement; NaN/ModelError -> *hold*; a bad frame -> skipped;
 3. the smoothing pipeline (WMA, gain, dead-band) shapes it;
 4. the control law (:mod:`uav_tracker.control`, chosen once from the config) turns it into a
-   command: setpoint = current attitude + the Eq. 1 delta, clamped to the manager's limits, sent as
-   an angle (:class:`AngleLaw`) or as the rate that reaches it (:class:`RateLaw`);
+   command: setpoint = current attitude + the Eq. 1 delta, clamped to the manager's limits (yaw
+   wrapped on a full circle), sent as an angle (:class:`AngleLaw`) or as the rate that reaches it
+   (:class:`RateLaw`); the wind-up guard (``wind_up_guard``) holds an axis whose reported attitude
+   no longer follows the setpoint within a bounded lead of it;
 5. ``link.send`` -- exactly one setpoint per frame (a hold re-sends the last setpoint), so a
    lock-step simulator always advances; the link returns what it put on the wire (:class:`Sent`);
 6. the step (with its :class:`StepOutcome`) and its per-stage latencies go to the recorder.
@@ -38,7 +40,15 @@ from typing import Any
 
 import numpy as np
 
-from uav_tracker.control import CONTROL_MODES, AngleLaw, ControlLaw, ControlMode, RateLaw
+from uav_tracker.control import (
+    CONTROL_MODES,
+    AngleLaw,
+    ControlLaw,
+    ControlMode,
+    RateLaw,
+    WindUpGuard,
+    WindUpGuardConfig,
+)
 from uav_tracker.errors import ConfigError, FrameError, ModelError, SourceError
 from uav_tracker.geometry import FieldOfView
 from uav_tracker.link.base import GimbalLink, LinkState
@@ -73,6 +83,8 @@ class ControllerConfig:
     """Rate mode: dt for the first frame (later frames use the measured interval)."""
     error_log_interval_s: float = 2.0
     record_frames: bool = True
+    wind_up_guard: WindUpGuardConfig | None = field(default_factory=WindUpGuardConfig)
+    """Hold an axis whose reported attitude stops following the setpoint (None: off)."""
 
     def __post_init__(self) -> None:
         if self.mode not in CONTROL_MODES:
@@ -207,6 +219,8 @@ class Controller:
         self.recorder: Recorder = recorder or NullRecorder()
         self.pipeline = self.config.pipeline()
         self.law = self.config.control_law()
+        guard = self.config.wind_up_guard
+        self.guard = WindUpGuard(guard) if guard is not None else None
         self.stats = ControllerStats()
         self._last_target: AngleCommand | None = None
         """The last angle setpoint the link sent (a rate sent over v2 leaves it unchanged)."""
@@ -322,11 +336,14 @@ class Controller:
         """The control law's command from where the gimbal points (else the last setpoint), None if unknown."""
         if att is not None:
             base = AngleCommand(pitch_deg=att.pitch_deg, yaw_deg=att.yaw_deg)
+            for text in self.guard.observe(att) if self.guard is not None else ():
+                log.warning(text)
+                self.recorder.record_event(time.monotonic_ns(), "warning", text)
         elif self._last_target is not None:
             base = self._last_target
         else:
             return None  # nothing known about where the gimbal points yet
-        return self.law.command(d, base, self.link.limits(), dt_s)
+        return self.law.command(d, base, self.link.limits(), dt_s, guard=self.guard)
 
     def _hold_command(self, att: GimbalAttitude | None) -> Command | None:
         """Keep the gimbal where it is going: the last angle setpoint, else the current attitude."""
@@ -364,9 +381,11 @@ class Controller:
         self.stats.last_state = state
 
     def reset(self) -> None:
-        """Forget the smoothing history and the steering state (mode change, link loss)."""
+        """Forget the smoothing history, the steering state and the wind-up guard's (mode change, link loss)."""
         self.pipeline.reset()
         self.steering.reset()
+        if self.guard is not None:
+            self.guard.reset()
 
     # --- the loop -----------------------------------------------------------------------
     def run(

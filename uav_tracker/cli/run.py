@@ -40,6 +40,12 @@ def add_controller_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--wma-k", type=int, default=3, help="weighted moving average length K (default 3)")
     p.add_argument("--exact-angles", action="store_true", help="atan form of Eq. 1 instead of out * FoV / 2")
     p.add_argument(
+        "--no-wind-up-guard",
+        action="store_true",
+        help="do not hold an axis whose reported attitude stops following the setpoint (default: held within "
+        "2 deg of the reported attitude after 3 reports more than 5 deg behind; rate mode: no rate into the stop)",
+    )
+    p.add_argument(
         "--protocol",
         choices=("auto", "v2", "legacy"),
         default="auto",
@@ -50,6 +56,7 @@ def add_controller_arguments(p: argparse.ArgumentParser) -> None:
 
 def controller_config_from_args(args: argparse.Namespace, fov: FieldOfView) -> ControllerConfig:
     """The control law the ``run`` / ``replay`` options describe (validated by the dataclass)."""
+    from uav_tracker.control import WindUpGuardConfig
     from uav_tracker.controller import ControllerConfig
 
     return ControllerConfig(
@@ -60,6 +67,7 @@ def controller_config_from_args(args: argparse.Namespace, fov: FieldOfView) -> C
         gain=args.gain,
         dead_band=args.dead_band,
         wma_k=args.wma_k,
+        wind_up_guard=None if args.no_wind_up_guard else WindUpGuardConfig(),
     )
 
 
