@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Literal
 
 from sitl.flavours import check_flavour
 from sitl.gimbal import GimbalMode, GimbalParams
@@ -13,12 +14,18 @@ from uav_tracker.errors import ConfigError
 from uav_tracker.geometry.camera import CameraConfig
 from uav_tracker.link.wire import read_signing_key
 
+LimitsMode = Literal["scene", "autopilot"]
+LIMITS_MODES: tuple[LimitsMode, ...] = ("scene", "autopilot")
+
 
 @dataclass(frozen=True, kw_only=True)
 class SitlConfig:
     """How the SITL runs. See the module docstring for the lock-step protocol."""
 
     mavlink_url: str = "udpout:127.0.0.1:14550"
+    extra_mavlink_urls: tuple[str, ...] = ()
+    """More MAVLink ports (an autopilot's other serial ports): every port gets the heartbeats and its
+    own streams (SET_MESSAGE_INTERVAL per port); a reply goes to the port the request came in on."""
     flavour: str = "ardupilot"
     """The simulated autopilot: a name in :data:`sitl.flavours.FLAVOURS`."""
     gimbal: GimbalMode = "ideal"
@@ -42,9 +49,28 @@ class SitlConfig:
     vehicle_yaw_deg: float = 0.0
     """The hovering vehicle's heading (0 = North): an earth-frame (YAW_LOCK) yaw setpoint is turned
     into the body frame with it; the camera and the scene are in the body frame."""
+    autopilot_only: bool = False
+    """Only the autopilot and its gimbal: no camera, no frames, no video, no metrics (free-running;
+    the "external autopilot" a camera bridge follows, :mod:`sitl.bridge`). Needs ``lockstep=False``."""
+    limits: LimitsMode | None = None
+    """What the gimbal manager reports (280) and clamps to. ``scene``: the scene's range (the angles
+    over which the view can move) within the flavour's mount limits; ``autopilot``: the mount limits
+    alone (ArduPilot MNT1_*: pitch -90..20, yaw +-180; settable with PARAM_SET), as a real autopilot
+    that knows nothing of the scene -- the gimbal then stops at the scene's edge while the manager
+    accepts setpoints beyond it. None: ``scene`` with a camera, ``autopilot`` without."""
 
     def __post_init__(self) -> None:
         check_url(self.mavlink_url)
+        for url in self.extra_mavlink_urls:
+            check_url(url)
+        if self.autopilot_only and self.lockstep:
+            raise ConfigError("autopilot_only renders no frames to lock-step on: set lockstep=False")
+        if self.autopilot_only and self.video_url is not None:
+            raise ConfigError(f"autopilot_only has no camera to serve at {self.video_url}")
+        if self.limits is not None and self.limits not in LIMITS_MODES:
+            raise ConfigError(f"limits must be one of {LIMITS_MODES} or None, got {self.limits!r}")
+        if self.autopilot_only and self.limits == "scene":
+            raise ConfigError("autopilot_only has no scene: its limits are the autopilot's (limits='autopilot')")
         check_flavour(self.flavour)
         if self.gimbal not in ("ideal", "realistic"):
             raise ConfigError(f"gimbal must be 'ideal' or 'realistic', got {self.gimbal!r}")
@@ -65,4 +91,12 @@ class SitlConfig:
             raise ConfigError(f"system_id must be 1..255, got {self.system_id}")
 
 
-__all__ = ["SitlConfig"]
+    @property
+    def limits_mode(self) -> LimitsMode:
+        """``limits`` with None resolved."""
+        if self.limits is not None:
+            return self.limits
+        return "autopilot" if self.autopilot_only else "scene"
+
+
+__all__ = ["LIMITS_MODES", "LimitsMode", "SitlConfig"]

@@ -6,6 +6,11 @@ a rate setpoint moves the angle by ``rate * dt`` per step.
 ``realistic``: commands take effect after ``latency_s``; the angle follows its target with a
 first-order lag (time constant ``tau_s``) whose speed is limited to ``max_rate_deg_s``.
 
+``limits`` are what the manager clamps its targets to; ``travel`` (default: the limits) is where
+the gimbal physically stops. A manager that reports wider limits than the gimbal can turn (an
+autopilot whose MNTx limits say +-180 on a gimbal, or a view, that stops short) gets targets the
+gimbal never reaches: the attitude stays at the stop.
+
 The model knows no wall clock: every call carries the simulated time in seconds, and
 :meth:`GimbalModel.step` advances the state to that time. Non-finite inputs never reach the state:
 a NaN angle means "keep this axis", non-finite rates are clamped or treated as zero.
@@ -96,13 +101,16 @@ class GimbalModel:
         params: GimbalParams | None = None,
         initial_pitch_deg: float = 0.0,
         initial_yaw_deg: float = 0.0,
+        travel: AngleLimits | None = None,
     ) -> None:
         if mode not in ("ideal", "realistic"):
             raise ConfigError(f"gimbal mode must be 'ideal' or 'realistic', got {mode!r}")
         self.mode: GimbalMode = mode
         self.limits = limits
+        self.travel = travel or limits
+        """Where the gimbal physically stops (see the module docstring)."""
         self.params = params or GimbalParams()
-        pitch, yaw = limits.clamp(initial_pitch_deg, initial_yaw_deg)
+        pitch, yaw = self.travel.clamp(*limits.clamp(initial_pitch_deg, initial_yaw_deg))
         self._t_s = 0.0
         self._pitch = pitch
         self._yaw = yaw
@@ -208,9 +216,10 @@ class GimbalModel:
             if not self._rate_active(t_s):
                 self._rate = None
         if self.mode == "ideal":
-            self._pitch, self._yaw = self._target_pitch, self._target_yaw
+            self._pitch, self._yaw = self.travel.clamp(self._target_pitch, self._target_yaw)
         else:
             self._lag(dt)
+            self._pitch, self._yaw = self.travel.clamp(self._pitch, self._yaw)
         self._t_s = t_s
 
     def _lag(self, dt: float) -> None:

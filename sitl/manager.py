@@ -23,6 +23,8 @@ flavour. What every flavour shares:
 * the yaw frame of a setpoint follows its flags: YAW_LOCK = earth frame (North), turned into the
   body frame with the vehicle's heading (``ManagerConfig.vehicle_yaw_deg``); without it the yaw
   is relative to the vehicle. The flags of the latest setpoint are kept (``last_setpoint_flags``);
+* stream intervals are kept per MAVLink port (``Incoming.link``): SET_MESSAGE_INTERVAL on one
+  port leaves the others alone, as on ArduPilot's serial channels and PX4's mavlink instances;
 * :meth:`GimbalManager.reboot` forgets the control owner, the yaw lock and the stream intervals
   and restarts ``time_boot_ms`` from 0, as a rebooting autopilot does.
 """
@@ -97,7 +99,8 @@ class ManagerConfig:
     """A name in :data:`sitl.flavours.FLAVOURS`."""
     system_id: int = 1
     limits: AngleLimits = field(default_factory=AngleLimits)
-    camera: CameraAnnouncement = field(default_factory=CameraAnnouncement)
+    camera: CameraAnnouncement | None = field(default_factory=CameraAnnouncement)
+    """None: no camera (CAMERA_INFORMATION / VIDEO_STREAM_INFORMATION requests get the flavour's refusal)."""
     attitude_rate_hz: float = 10.0
     status_rate_hz: float = 5.0
     vehicle_yaw_deg: float = 0.0
@@ -127,18 +130,29 @@ class GimbalManager:
         self.yaw_lock = False
         self.mount_mode = MOUNT_MAVLINK_TARGETING
         self.dropped: Counter[DropReason] = Counter()
-        self.streams = StreamIntervals(
-            self.rules, attitude_rate_hz=config.attitude_rate_hz, status_rate_hz=config.status_rate_hz
-        )
+        self.streams = self._new_streams()
+        """The stream intervals of link 0 (each link has its own: :meth:`streams_for`)."""
+        self._link_streams: dict[int, StreamIntervals] = {0: self.streams}
         self._warned_ignored: set[int] = set()
         self._boot_ms = 0
         self.last_setpoint_flags: int | None = None
         """GIMBAL_MANAGER_FLAGS of the latest 287 / 282 / 1000 that passed the gating (None before one)."""
 
     # --- streams --------------------------------------------------------------------------
-    def stream_interval_s(self, msg_id: int) -> float | None:
-        """Current interval of a streamed message in seconds, None when switched off."""
-        return self.streams.interval_s(msg_id)
+    def _new_streams(self) -> StreamIntervals:
+        c = self.config
+        return StreamIntervals(self.rules, attitude_rate_hz=c.attitude_rate_hz, status_rate_hz=c.status_rate_hz)
+
+    def streams_for(self, link: int) -> StreamIntervals:
+        """The SET_MESSAGE_INTERVAL state of one MAVLink port (ArduPilot and PX4 keep one per channel)."""
+        streams = self._link_streams.get(link)
+        if streams is None:
+            streams = self._link_streams[link] = self._new_streams()
+        return streams
+
+    def stream_interval_s(self, msg_id: int, link: int = 0) -> float | None:
+        """Current interval of a streamed message on ``link`` in seconds, None when switched off."""
+        return self.streams_for(link).interval_s(msg_id)
 
     # --- messages the vehicle sends ---------------------------------------------------------
     def heartbeats(self) -> list[Outgoing]:
@@ -172,9 +186,8 @@ class GimbalManager:
         self.yaw_lock = False
         self.mount_mode = MOUNT_MAVLINK_TARGETING
         self.last_setpoint_flags = None
-        self.streams = StreamIntervals(
-            self.rules, attitude_rate_hz=self.config.attitude_rate_hz, status_rate_hz=self.config.status_rate_hz
-        )
+        self.streams = self._new_streams()
+        self._link_streams = {0: self.streams}
         self._warned_ignored.clear()
 
     # --- incoming -------------------------------------------------------------------------
@@ -270,7 +283,7 @@ class GimbalManager:
             return
         cmd = Command.decode(msg)
         if cmd.target_component == DEVICE_COMPID:
-            result = self._device_command(cmd, now_ms, att, r)
+            result = self._device_command(cmd, msg, now_ms, att, r)
             src = DEVICE_COMPID
         else:
             result = self._manager_command(cmd, msg, now_ms, att, r)
@@ -280,7 +293,7 @@ class GimbalManager:
         if event is not None:
             r.events.append(event)
 
-    def _device_command(self, cmd: Command, now_ms: int, att: AttitudeSample, r: Reaction) -> int:
+    def _device_command(self, cmd: Command, msg: Incoming, now_ms: int, att: AttitudeSample, r: Reaction) -> int:
         """The gimbal device (compid 154) answers requests for its own messages."""
         if cmd.command not in (CMD_REQUEST_MESSAGE, CMD_SET_MESSAGE_INTERVAL):
             return MAV_RESULT_UNSUPPORTED
@@ -288,9 +301,9 @@ class GimbalManager:
             return MAV_RESULT_FAILED
         msg_id = int(cmd.p[0])
         if cmd.command == CMD_SET_MESSAGE_INTERVAL:
-            return (
-                self.streams.set(msg_id, cmd.p[1]) if msg_id == MSG_GIMBAL_DEVICE_ATTITUDE_STATUS else MAV_RESULT_DENIED
-            )
+            if msg_id != MSG_GIMBAL_DEVICE_ATTITUDE_STATUS:
+                return MAV_RESULT_DENIED
+            return self.streams_for(msg.link).set(msg_id, cmd.p[1])
         if msg_id == MSG_GIMBAL_DEVICE_INFORMATION:
             r.replies.append(reports.device_information(self.rules, self.limits, self._uptime_ms(now_ms)))
         elif msg_id == MSG_GIMBAL_DEVICE_ATTITUDE_STATUS:
@@ -314,7 +327,7 @@ class GimbalManager:
             msg_id = int(cmd.p[0])
             if msg_id not in STREAMABLE:
                 return self.rules.cannot_send_result
-            return self.streams.set(msg_id, cmd.p[1])
+            return self.streams_for(msg.link).set(msg_id, cmd.p[1])
         if c == CMD_DO_GIMBAL_MANAGER_CONFIGURE:
             return self._configure(cmd, msg, r)
         if c == CMD_DO_GIMBAL_MANAGER_PITCHYAW:
@@ -342,9 +355,9 @@ class GimbalManager:
             out = reports.device_information(self.rules, self.limits, self._uptime_ms(now_ms))
         elif msg_id == MSG_GIMBAL_DEVICE_ATTITUDE_STATUS:
             out = self.attitude_status(att, now_ms)
-        elif msg_id == MSG_CAMERA_INFORMATION:
+        elif msg_id == MSG_CAMERA_INFORMATION and self.config.camera is not None:
             out = reports.camera_information(self.rules, self.config.camera, self._uptime_ms(now_ms))
-        elif msg_id == MSG_VIDEO_STREAM_INFORMATION:
+        elif msg_id == MSG_VIDEO_STREAM_INFORMATION and self.config.camera is not None:
             stream_id = int(cmd.p[1]) if is_finite(cmd.p[1]) else 0
             out = reports.video_stream_information(self.config.camera) if stream_id in (0, 1) else None
         elif msg_id == MSG_AUTOPILOT_VERSION:

@@ -88,16 +88,18 @@ def _fields(msg: Any) -> dict[str, Any]:
     return d
 
 
-def _open(url: MavlinkUrl, system_id: int) -> Any:
+def _open(url: MavlinkUrl, system_id: int, component_id: int = 1) -> Any:
     """A pymavlink connection for a checked URL; LinkError naming it on failure."""
     if not url.is_serial:
         resolve_host(url)
     try:
         if url.is_serial:
             return mavutil.mavserial(
-                url.device, baud=url.baud or DEFAULT_BAUD, source_system=system_id, source_component=1
+                url.device, baud=url.baud or DEFAULT_BAUD, source_system=system_id, source_component=component_id
             )
-        return mavutil.mavlink_connection(url.text, source_system=system_id, source_component=1, autoreconnect=True)
+        return mavutil.mavlink_connection(
+            url.text, source_system=system_id, source_component=component_id, autoreconnect=True
+        )
     except Exception as e:  # OSError, ValueError, pyserial's SerialException
         raise LinkError(f"cannot open MAVLink {url.text}: {e}") from e
 
@@ -116,8 +118,13 @@ class MavEndpoint:
         on_message: Callable[[Incoming], None],
         recorder: Recorder | None = None,
         signing_key_path: str | None = None,
+        link: int = 0,
+        source_component: int = 1,
     ) -> None:
         self.url = url
+        self.link = link
+        """Stamped on every :class:`Incoming` (``Incoming.link``): which of several ports it came in on."""
+        self._source_component = source_component
         self._url = check_url(url)
         self.system_id = system_id
         self._on_message = on_message
@@ -140,7 +147,7 @@ class MavEndpoint:
     # --- lifecycle ----------------------------------------------------------------------
     def open(self) -> None:
         """Open the socket (or serial port) and start the reader thread; LinkError naming the URL on failure."""
-        self._conn = _open(self._url, self.system_id)
+        self._conn = _open(self._url, self.system_id, self._source_component)
         speak_mavlink2(self._conn)
         if self._signing_key is not None:
             enable_signing(self._conn, self._signing_key)
@@ -271,7 +278,7 @@ class MavEndpoint:
             fields = _fields(msg)
             if self._record:
                 self._recorder.record_mavlink(time.monotonic_ns(), "in", mtype, fields, bytes(msg.get_msgbuf()))
-            self._on_message(Incoming(mtype, msg.get_srcSystem(), msg.get_srcComponent(), fields))
+            self._on_message(Incoming(mtype, msg.get_srcSystem(), msg.get_srcComponent(), fields, self.link))
         except Exception:
             self.stats.handler_errors += 1
             log.exception("SITL failed to handle %s", mtype)

@@ -96,6 +96,8 @@ MAV_PROTOCOL_CAPABILITY_COMPONENT_IMPLEMENTS_GIMBAL_MANAGER = 262144
 MOUNT_RETRACT, MOUNT_NEUTRAL, MOUNT_MAVLINK_TARGETING, MOUNT_RC_TARGETING, MOUNT_GPS_POINT = 0, 1, 2, 3, 4
 MOUNT_SYSID_TARGET, MOUNT_HOME_LOCATION = 5, 6
 
+MAV_PARAM_TYPE_REAL32 = 9
+
 
 # --- field values -------------------------------------------------------------------------------
 def is_nan(v: Any) -> bool:
@@ -111,12 +113,17 @@ def is_finite(v: Any) -> bool:
 # --- value objects --------------------------------------------------------------------------------
 @dataclass(frozen=True, slots=True)
 class Incoming:
-    """One decoded message: its type name (``"COMMAND_LONG"``), sender and fields."""
+    """One decoded message: its type name (``"COMMAND_LONG"``), sender and fields.
+
+    ``link`` is the SITL MAVLink port it came in on (0: the first ``--mavlink``): replies go back
+    there, and each port keeps its own stream intervals, as an autopilot's serial ports do.
+    """
 
     msg_type: str
     src_system: int
     src_component: int
     fields: Mapping[str, Any]
+    link: int = 0
 
 
 @dataclass(frozen=True, slots=True)

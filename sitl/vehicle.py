@@ -21,6 +21,17 @@ Lock-step (``lockstep=True``), for each frame ``k``:
 After the last frame (scene end or ``max_frames``) the feed ends. Free-running
 (``lockstep=False``): frames at ``scene.fps * speed`` on a monotonic timer, to the video stream.
 
+Several MAVLink ports (``extra_mavlink_urls``), as an autopilot has serial ports: heartbeats and
+attitude go out on all of them, a reply on the port its request came in on, and each port has its
+own stream intervals. ``autopilot_only``: no scene, no camera, no frames -- the autopilot, its
+gimbal manager and gimbal on free-running time until :meth:`SitlVehicle.stop`, the "external
+autopilot" that a camera bridge (:mod:`sitl.bridge`) follows.
+
+Limits (``SitlConfig.limits``): the manager reports the scene's range within the flavour's mount
+limits, or (``autopilot``) the mount limits alone -- ArduPilot's can be changed at run time with
+PARAM_SET (:mod:`sitl.params`) -- and the gimbal then stops at the scene's edge
+(:attr:`GimbalModel.travel`) while the manager takes setpoints beyond it.
+
 A frame the scene cannot produce (a corrupt or missing image file: :class:`DataError`) is skipped
 and counted in :attr:`SitlVehicle.bad_frames`: nothing is rendered, no frame goes to the feed or the
 stream (so lock-step stays one frame -> one setpoint), the metrics leave it out, and a warning
@@ -53,6 +64,7 @@ from sitl.messages import (
     Incoming,
     Outgoing,
 )
+from sitl.params import PARAM_MESSAGES, MountParams
 from sitl.reports import CameraAnnouncement
 from sitl.scene import Scene
 from sitl.video import MjpegStreamer
@@ -73,13 +85,18 @@ TRUTH_FRAMES_KEPT = 1024
 class SitlVehicle:
     """The SITL: ``start()`` -> (``lockstep_feed()`` ...) -> ``wait_finished()`` -> ``stop()`` -> ``result()``."""
 
-    def __init__(self, scene: Scene, cfg: SitlConfig, recorder: Recorder | None = None) -> None:
-        self.scene = scene
+    def __init__(self, scene: Scene | None, cfg: SitlConfig, recorder: Recorder | None = None) -> None:
+        if scene is None and not cfg.autopilot_only:
+            raise ConfigError("the SITL needs a scene to render (or SitlConfig(autopilot_only=True))")
+        self.scene = None if cfg.autopilot_only else scene
         self.cfg = cfg
         self.recorder: Recorder = recorder or NullRecorder()
-        self.camera = VirtualCamera(scene.frame_size, cfg.camera)
+        self.camera = VirtualCamera(self.scene.frame_size, cfg.camera) if self.scene is not None else None
+        self.scene_range: AngleLimits | None = self.camera.limits() if self.camera is not None else None
+        """The angles over which the rendered view can move (None without a camera)."""
         rules = rules_for(cfg.flavour)
-        self.limits: AngleLimits = intersect_limits(self.camera.limits(), rules.mount_limits)
+        self.params = MountParams(rules, rules.mount_limits, system_id=cfg.system_id)
+        self.limits, travel = self._limits_for(rules.mount_limits)
         params = cfg.gimbal_params or GimbalParams()
         if params.rate_timeout_s is None and rules.rate_timeout_s is not None:
             params = replace(params, rate_timeout_s=rules.rate_timeout_s)
@@ -89,17 +106,21 @@ class SitlVehicle:
             params=params,
             initial_pitch_deg=cfg.initial_pitch_deg,
             initial_yaw_deg=cfg.initial_yaw_deg,
+            travel=travel,
         )
-        self.fps = float(scene.fps)
-        if not (math.isfinite(self.fps) and self.fps > 0):
-            raise ConfigError(f"scene {scene.name}: fps must be > 0, got {scene.fps}")
-        self.frame_count = scene.frame_count if cfg.max_frames is None else min(scene.frame_count, cfg.max_frames)
+        self.fps = float(self.scene.fps) if self.scene is not None else 0.0
+        if self.scene is not None and not (math.isfinite(self.fps) and self.fps > 0):
+            raise ConfigError(f"scene {self.scene.name}: fps must be > 0, got {self.scene.fps}")
+        count = self.scene.frame_count if self.scene is not None else 0
+        self.frame_count = count if cfg.max_frames is None else min(count, cfg.max_frames)
         self.manager = GimbalManager(
             ManagerConfig(
                 flavour=cfg.flavour,
                 system_id=cfg.system_id,
                 limits=self.limits,
-                camera=CameraAnnouncement(
+                camera=None
+                if self.camera is None
+                else CameraAnnouncement(
                     resolution=cfg.camera.output_size,
                     hfov_deg=cfg.camera.fov_h_deg,
                     framerate_hz=self.fps * cfg.speed,
@@ -128,13 +149,18 @@ class SitlVehicle:
         self._finished = threading.Event()
         self._feed = LockstepFeed() if cfg.lockstep else None
         self._video: MjpegStreamer | None = None
-        self._mav = MavEndpoint(
-            cfg.mavlink_url,
-            system_id=cfg.system_id,
-            on_message=self._on_message,
-            recorder=self.recorder,
-            signing_key_path=cfg.signing_key_path,
-        )
+        self._mavs = [
+            MavEndpoint(
+                url,
+                system_id=cfg.system_id,
+                on_message=self._on_message,
+                recorder=self.recorder,
+                signing_key_path=cfg.signing_key_path,
+                link=i,
+            )
+            for i, url in enumerate((cfg.mavlink_url, *cfg.extra_mavlink_urls))
+        ]
+        self._mav = self._mavs[0]
         self._threads: list[threading.Thread] = []
         self._started = False
 
@@ -144,18 +170,27 @@ class SitlVehicle:
         if self._started:
             return
         self._started = True
-        if self.cfg.video_url is not None:
+        if self.cfg.video_url is not None and self.manager.config.camera is not None:
             self._video = MjpegStreamer(self.cfg.video_url)
             self._video.start()
             cam = replace(self.manager.config.camera, video_uri=self._video.uri)
             self.manager.config = replace(self.manager.config, camera=cam)
-        self._mav.open()
+        for i, mav in enumerate(self._mavs):
+            try:
+                mav.open()
+            except Exception:
+                for opened in self._mavs[:i]:
+                    opened.close()
+                raise
         self._t0 = time.monotonic()
         self.recorder.record_run_info(self._run_info())
-        self.recorder.record_event(
-            time.monotonic_ns(), "info", f"SITL started: {self.cfg.flavour} on {self.cfg.mavlink_url}"
-        )
-        for target, name in ((self._schedule_loop, "sitl-streams"), (self._frame_loop, "sitl-frames")):
+        urls = ", ".join(m.url for m in self._mavs)
+        what = "autopilot only" if self.cfg.autopilot_only else "autopilot + camera"
+        self.recorder.record_event(time.monotonic_ns(), "info", f"SITL started: {self.cfg.flavour} ({what}) on {urls}")
+        loops = [(self._schedule_loop, "sitl-streams")]
+        if not self.cfg.autopilot_only:
+            loops.append((self._frame_loop, "sitl-frames"))
+        for target, name in loops:
             t = threading.Thread(target=target, name=name, daemon=True)
             t.start()
             self._threads.append(t)
@@ -170,7 +205,8 @@ class SitlVehicle:
         """
         if not (math.isfinite(down_s) and down_s >= 0):
             raise ConfigError(f"reboot down_s must be >= 0, got {down_s}")
-        self._mav.mute(True)
+        for mav in self._mavs:
+            mav.mute(True)
         self.recorder.record_event(time.monotonic_ns(), "warning", f"SITL autopilot rebooting ({down_s:g} s down)")
 
         def come_back() -> None:
@@ -181,7 +217,8 @@ class SitlVehicle:
             # a message built before the reboot (threads send outside the lock) dies while still muted
             if self._stop.wait(0.05):
                 return
-            self._mav.mute(False)
+            for mav in self._mavs:
+                mav.mute(False)
             self.recorder.record_event(time.monotonic_ns(), "info", "SITL autopilot back after a reboot")
 
         t = threading.Thread(target=come_back, name="sitl-reboot", daemon=True)
@@ -215,7 +252,8 @@ class SitlVehicle:
         for t in self._threads:
             t.join(timeout=5.0)
         self._threads.clear()
-        self._mav.close()
+        for mav in self._mavs:
+            mav.close()
         if self._video is not None:
             self._video.close()
         if self._feed is not None:
@@ -256,11 +294,16 @@ class SitlVehicle:
         """The local MAVLink port (for ``udpin:...:0``)."""
         return self._mav.local_port
 
+    @property
+    def mavlink_ports(self) -> list[int | None]:
+        """The local port of every MAVLink port, in ``--mavlink`` order."""
+        return [m.local_port for m in self._mavs]
+
     def dropped(self) -> dict[str, int]:
         """What the SITL ignored, by :class:`~sitl.messages.DropReason` value (plus parse errors and unknown ids)."""
         with self._lock:
             out = {reason.value: n for reason, n in self.manager.dropped.items()}
-        out["parse_errors"] = self._mav.stats.parse_errors
+        out["parse_errors"] = sum(m.stats.parse_errors for m in self._mavs)
         out["unknown_message_ids"] = self.unknown_messages
         return out
 
@@ -275,6 +318,37 @@ class SitlVehicle:
         pr, yr = self.gimbal.rates_deg_s
         return AttitudeSample(self.gimbal.pitch_deg, self.gimbal.yaw_deg, pr, yr)
 
+    # --- limits ---------------------------------------------------------------------------
+    def _limits_for(self, mount: AngleLimits) -> tuple[AngleLimits, AngleLimits]:
+        """``(what the manager reports and clamps to, where the gimbal stops)`` for these mount limits."""
+        scene = self.scene_range
+        if scene is None:
+            return mount, mount
+        in_range = intersect_limits(scene, mount)
+        if self.cfg.limits_mode == "scene":
+            return in_range, in_range
+        return mount, in_range
+
+    def _on_params(self, msg: Incoming) -> None:
+        """PARAM_SET / _REQUEST_READ / _REQUEST_LIST: the limit parameters (:mod:`sitl.params`)."""
+        with self._lock:
+            before = self.params.limits
+            reaction = self.params.handle(msg)
+            if self.params.limits != before:
+                self.limits, travel = self._limits_for(self.params.limits)
+                self.manager.limits = self.limits
+                self.gimbal.limits, self.gimbal.travel = self.limits, travel
+        for out in reaction.replies:  # PARAM_VALUE goes to everyone, as ArduPilot sends it
+            self._broadcast(out)
+        t_ns = time.monotonic_ns()
+        for level, text in reaction.events:
+            getattr(log, level)(text)
+            self.recorder.record_event(t_ns, level, text)
+
+    def _broadcast(self, out: Outgoing) -> None:
+        for mav in self._mavs:
+            mav.send(out)
+
     # --- MAVLink in -----------------------------------------------------------------------
     def _on_message(self, msg: Incoming) -> None:
         if msg.src_system == self.cfg.system_id and msg.src_component in (MANAGER_COMPID, DEVICE_COMPID):
@@ -282,6 +356,9 @@ class SitlVehicle:
         if msg.msg_type.startswith("UNKNOWN"):
             with self._lock:
                 self.unknown_messages += 1
+            return
+        if msg.msg_type in PARAM_MESSAGES:
+            self._on_params(msg)
             return
         with self._answer_cond:
             now_ms = self._now_ms()
@@ -296,10 +373,11 @@ class SitlVehicle:
                 self._answer_cond.notify_all()
             control_changed = self.manager.primary != primary_before
             status = self.manager.manager_status(now_ms) if control_changed else None
+        reply_to = self._mavs[msg.link] if 0 <= msg.link < len(self._mavs) else self._mav
         for out in reaction.replies:
-            self._mav.send(out)
+            reply_to.send(out)
         if status is not None:
-            self._mav.send(status)
+            self._broadcast(status)
         t_ns = time.monotonic_ns()
         for level, text in reaction.events:
             getattr(log, level)(text)
@@ -316,36 +394,43 @@ class SitlVehicle:
 
     # --- threads --------------------------------------------------------------------------
     def _schedule_loop(self) -> None:
-        """Heartbeats (1 Hz) and the 281/285 streams at their current intervals."""
-        next_due: dict[str, float] = {"hb": 0.0, "281": 0.0, "285": 0.0}
+        """Heartbeats (1 Hz, every port) and each port's 281/285 streams at its current intervals."""
+        keys = [(None, "hb")] + [(mav, k) for mav in self._mavs for k in ("281", "285")]
+        next_due: dict[tuple[MavEndpoint | None, str], float] = dict.fromkeys(keys, 0.0)
         try:
             while not self._stop.is_set():
                 now = time.monotonic()
                 with self._lock:
                     intervals = {
-                        "hb": HEARTBEAT_INTERVAL_S,
-                        "281": self.manager.stream_interval_s(MSG_GIMBAL_MANAGER_STATUS),
-                        "285": self.manager.stream_interval_s(MSG_GIMBAL_DEVICE_ATTITUDE_STATUS),
+                        (mav, k): HEARTBEAT_INTERVAL_S
+                        if mav is None
+                        else self.manager.stream_interval_s(
+                            MSG_GIMBAL_MANAGER_STATUS if k == "281" else MSG_GIMBAL_DEVICE_ATTITUDE_STATUS, mav.link
+                        )
+                        for mav, k in keys
                     }
-                due: list[Outgoing] = []
-                for key, interval in intervals.items():
+                due: list[tuple[MavEndpoint | None, Outgoing]] = []
+                for (mav, key), interval in intervals.items():
                     if interval is None:
-                        next_due[key] = now + 0.2
+                        next_due[mav, key] = now + 0.2
                         continue
-                    if now >= next_due[key]:
+                    if now >= next_due[mav, key]:
                         with self._lock:
                             now_ms = self._now_ms()
                             if key == "hb":
-                                due.extend(self.manager.heartbeats())
+                                due.extend((None, out) for out in self.manager.heartbeats())
                             elif key == "281":
-                                due.append(self.manager.manager_status(now_ms))
+                                due.append((mav, self.manager.manager_status(now_ms)))
                             else:
                                 if not self.cfg.lockstep:
                                     self.gimbal.step(now_ms / 1000.0)
-                                due.append(self.manager.attitude_status(self._sample(), now_ms))
-                        next_due[key] = max(next_due[key] + interval, now + interval * 0.5)
-                for out in due:
-                    self._mav.send(out)
+                                due.append((mav, self.manager.attitude_status(self._sample(), now_ms)))
+                        next_due[mav, key] = max(next_due[mav, key] + interval, now + interval * 0.5)
+                for mav, out in due:
+                    if mav is None:
+                        self._broadcast(out)
+                    else:
+                        mav.send(out)
                 wait = min(next_due.values()) - time.monotonic()
                 self._stop.wait(min(max(wait, 0.001), 0.2))
         except Exception:
@@ -395,7 +480,8 @@ class SitlVehicle:
             self.gimbal.step(t_ms / 1000.0)
             pitch, yaw = self.gimbal.pitch_deg, self.gimbal.yaw_deg
             status = self.manager.attitude_status(self._sample(), t_ms)
-        self._mav.send(status)
+        self._broadcast(status)
+        assert self.camera is not None and self.scene is not None  # the frame loop runs only with a camera
         try:
             image = self.camera.render_scene(self.scene, k, pitch, yaw)  # only the window is drawn / cropped
         except DataError as e:
@@ -474,8 +560,13 @@ class SitlVehicle:
             "lockstep_timeout_s": c.lockstep_timeout_s,
             "speed": c.speed,
             "mavlink_url": c.mavlink_url,
+            "extra_mavlink_urls": list(c.extra_mavlink_urls),
+            "autopilot_only": c.autopilot_only,
+            "limits_mode": c.limits_mode,
             "video_uri": self.video_uri,
-            "camera": {
+            "camera": None
+            if self.camera is None
+            else {
                 "window_size": list(c.camera.window_size),
                 "output_size": list(c.camera.output_size),
                 "fov_h_deg": self.camera.fov.h_deg,

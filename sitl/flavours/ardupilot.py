@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from types import MappingProxyType
 
 from sitl.flavours.base import Decision, FlavourRules, yaw_lock_of
 from sitl.gimbal import AngleSetpoint, RateSetpoint
@@ -47,6 +48,15 @@ class ArduPilotRules(FlavourRules):
     """Angles are clamped to the mount limits (MNT1_PITCH_MIN/MAX default -90..20)."""
     rate_timeout_s = RATE_TIMEOUT_S
     """Rate targets stop 3 s after the last rate command (applied by the gimbal model)."""
+    limit_params = MappingProxyType(
+        {
+            "MNT1_PITCH_MIN": "pitch_min_deg",
+            "MNT1_PITCH_MAX": "pitch_max_deg",
+            "MNT1_YAW_MIN": "yaw_min_deg",
+            "MNT1_YAW_MAX": "yaw_max_deg",
+        }
+    )
+    """AP_Mount_Params (degrees, float); the backend clamps every target to them and 280 reports them."""
 
     def default_interval_s(self, msg_id: int, configured_rate_hz: float) -> float:
         """The configured rate (SRx_EXTRA3 for 285)."""

@@ -12,7 +12,7 @@ limits, non-finite values never reaching the gimbal. A flavour says everything t
 * **quirks** -- how it reads 1000, 287 and 282 (units, NaN, angles-and-rates), its DO_MOUNT_CONTROL
   (205) checks and its yaw wrap;
 * **result codes** -- what a command gets when the message cannot be sent or the device is unknown;
-* **limits** -- its default mount limits and rate timeout.
+* **limits** -- its default mount limits, the parameters that set them and its rate timeout.
 
 Rules hold no state: one instance can serve any number of managers. A rule method returns a
 :class:`Decision`; the manager applies it.
@@ -89,6 +89,9 @@ class FlavourRules(ABC):
     """The default mount limits (intersected with the camera's by the vehicle)."""
     rate_timeout_s: ClassVar[float | None]
     """Rate setpoints stop this long after the last rate command; None: they run until replaced."""
+    limit_params: ClassVar[Mapping[str, str]] = MappingProxyType({})
+    """Parameter name -> :class:`~uav_tracker.types.AngleLimits` field (deg) that PARAM_SET changes
+    at run time (:mod:`sitl.params`); empty: the flavour's limits cannot be set by parameter."""
 
     # --- streams --------------------------------------------------------------------------
     @abstractmethod

@@ -16,10 +16,15 @@ SCENE_HELP = """SCENE is one of:
 """
 
 
-def add_scene_arguments(parser: argparse.ArgumentParser, *, positional: bool = True) -> None:
-    """Add ``SCENE`` (or ``--scene`` if not ``positional``), ``--gt``, ``--images``, ``--seed``, ``--frames``."""
+def add_scene_arguments(parser: argparse.ArgumentParser, *, positional: bool = True, optional: bool = False) -> None:
+    """Add ``SCENE`` (or ``--scene`` if not ``positional``), ``--gt``, ``--images``, ``--seed``, ``--frames``.
+
+    ``optional``: a positional ``SCENE`` that may be left out (None), for the caller to check.
+    """
     if positional:
-        parser.add_argument("scene", metavar="SCENE", help="'synthetic' or a path (see below)")
+        parser.add_argument(
+            "scene", metavar="SCENE", nargs="?" if optional else None, help="'synthetic' or a path (see below)"
+        )
     else:
         parser.add_argument(
             "--scene", default="synthetic", metavar="SCENE", help="'synthetic' (default) or a path (see below)"

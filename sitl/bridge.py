@@ -1,0 +1,651 @@
+"""A camera bridge for an autopilot's own SITL: follow its gimbal, render and serve the camera, keep the metrics.
+
+``uav-tracker sitl SCENE --follow-autopilot URL --video http://...``. The autopilot (ArduPilot or
+PX4 SITL, or our SITL with ``--no-camera``) simulates the vehicle and the gimbal; the bridge is
+only the camera and the ground truth. The controller (``uav-tracker run``) talks to the autopilot
+itself, as in flight, and reads the bridge's video.
+
+:class:`CameraBridge`, ``start()`` -> ``wait_finished()`` -> ``stop()`` -> ``report()``:
+
+1. connects to ``URL`` (any SITL MAVLink URL) as its own component (``system_id``/``component_id``,
+   default 1/101 = MAV_COMP_ID_CAMERA2, so it never collides with the controller's camera
+   component 100), heartbeats at 1 Hz as MAV_TYPE_CAMERA and waits for the autopilot's HEARTBEAT
+   (component 1, an autopilot type);
+2. asks for GIMBAL_DEVICE_ATTITUDE_STATUS (285) at ``attitude_rate_hz`` with SET_MESSAGE_INTERVAL
+   (asked again whenever the reports stop for ``attitude_timeout_s``: a rebooted autopilot forgets
+   it), and takes 285 from the autopilot's system, from component 1 (ArduPilot republishes its
+   mount's attitude there with ``gimbal_device_id`` 1) or a gimbal component (154, 171-175: PX4's
+   or a MAVLink gimbal's own);
+3. reads the gimbal manager's limits (REQUEST_MESSAGE GIMBAL_MANAGER_INFORMATION, 280) and warns
+   when they exceed the scene's range -- the angles over which the rendered view can move: beyond
+   it the view stays at the scene's edge while the gimbal keeps turning, and a controller chases a
+   target it never centres. With ``set_limits`` (ArduPilot) it sets MNT1_PITCH_MIN/MAX and
+   MNT1_YAW_MIN/MAX to the part of the autopilot's limits inside the scene's range (PARAM_SET,
+   confirmed by PARAM_VALUE and a fresh 280); PX4's limits come from its gimbal device and are
+   only reported;
+4. renders (from the moment a client opens the video, with ``wait_for_viewer``) at the scene's
+   frame rate x ``speed`` on a monotonic timer, not lock-stepped: each frame
+   at the latest reported attitude (clamped into the scene's range), to the MJPEG stream, the
+   recorder (``/sitl/truth`` with the running metrics, the frames) and the monitoring metrics.
+
+Per frame it measures how old the attitude was (its arrival -> the frame), whether it was *fresh*
+(a report arrived since the previous frame) and whether it was outside the scene's range;
+:meth:`CameraBridge.report` has the metrics and those counts. Yaw is taken as vehicle-relative
+(YAW_IN_VEHICLE_FRAME, what both autopilots report by default): the scene is in the vehicle's frame.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import statistics
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Any
+
+from sitl.flavours.ardupilot import ArduPilotRules
+from sitl.mav import MavEndpoint, check_url
+from sitl.messages import (
+    CMD_REQUEST_MESSAGE,
+    CMD_SET_MESSAGE_INTERVAL,
+    MAV_AUTOPILOT_ARDUPILOTMEGA,
+    MAV_AUTOPILOT_INVALID,
+    MAV_PARAM_TYPE_REAL32,
+    MAV_RESULT_ACCEPTED,
+    MAV_RESULT_NAMES,
+    MAV_STATE_ACTIVE,
+    MSG_GIMBAL_DEVICE_ATTITUDE_STATUS,
+    MSG_GIMBAL_MANAGER_INFORMATION,
+    Incoming,
+    Outgoing,
+)
+from sitl.scene import Scene
+from sitl.video import MjpegStreamer, parse_video_url
+from uav_tracker.errors import ConfigError, DataError, LinkError
+from uav_tracker.geometry.camera import CameraConfig, VirtualCamera
+from uav_tracker.geometry.rotations import euler_deg_from_quaternion
+from uav_tracker.geometry.truth import view_truth
+from uav_tracker.metrics import MonitoringMetrics
+from uav_tracker.recording import NullRecorder, Recorder, TruthRecord
+from uav_tracker.types import AngleLimits, GimbalAttitude
+
+log = logging.getLogger(__name__)
+
+MAV_TYPE_CAMERA = 30
+MAV_COMP_ID_CAMERA2 = 101
+AUTOPILOT_COMPID = 1
+GIMBAL_COMPIDS = frozenset({154, 171, 172, 173, 174, 175})
+LIMIT_SLACK_DEG = 0.05
+"""Limits within this of the scene's range count as equal (280 carries float32 radians)."""
+LIMIT_PARAMS = {field_name: name for name, field_name in ArduPilotRules.limit_params.items()}
+"""AngleLimits field -> ArduPilot parameter (MNT1_PITCH_MIN ...)."""
+LATENCY_SAMPLES_KEPT = 4096
+
+
+@dataclass(frozen=True, kw_only=True)
+class BridgeConfig:
+    """How the bridge follows the autopilot and serves the camera (built once from the CLI)."""
+
+    autopilot_url: str
+    video_url: str
+    camera: CameraConfig = field(default_factory=CameraConfig)
+    speed: float = 1.0
+    """Frame rate multiplier: frames at the scene's rate times this."""
+    max_frames: int | None = None
+    attitude_rate_hz: float = 50.0
+    """The 285 rate asked for (SET_MESSAGE_INTERVAL); the autopilot may send fewer."""
+    set_limits: bool = False
+    """PARAM_SET the autopilot's gimbal limits into the scene's range (ArduPilot's MNT1_*)."""
+    system_id: int = 1
+    component_id: int = MAV_COMP_ID_CAMERA2
+    connect_timeout_s: float = 20.0
+    """For the autopilot's heartbeat, and again for its first attitude report."""
+    command_timeout_s: float = 1.0
+    retries: int = 3
+    attitude_timeout_s: float = 2.0
+    """No 285 for this long: ask for the stream again (at most once per timeout)."""
+    wait_for_viewer: bool = False
+    """Hold frame 0 until a client opens the video (the controller), so that every frame is steered."""
+    signing_key_path: str | None = None
+
+    def __post_init__(self) -> None:
+        check_url(self.autopilot_url)
+        parse_video_url(self.video_url)
+        for name in ("speed", "attitude_rate_hz", "connect_timeout_s", "command_timeout_s", "attitude_timeout_s"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ConfigError(f"bridge {name} must be > 0, got {v}")
+        if self.max_frames is not None and self.max_frames < 1:
+            raise ConfigError(f"bridge max_frames must be >= 1 or None, got {self.max_frames}")
+        if self.retries < 0:
+            raise ConfigError(f"bridge retries must be >= 0, got {self.retries}")
+        for name in ("system_id", "component_id"):
+            if not 1 <= getattr(self, name) <= 255:
+                raise ConfigError(f"bridge {name} must be 1..255, got {getattr(self, name)}")
+
+
+@dataclass(frozen=True, slots=True)
+class _Report:
+    """One attitude report as it arrived."""
+
+    attitude: GimbalAttitude
+    arrived_ns: int
+    seq: int
+
+
+def limits_text(lim: AngleLimits) -> str:
+    return (
+        f"pitch {lim.pitch_min_deg:.1f}..{lim.pitch_max_deg:.1f} yaw {lim.yaw_min_deg:.1f}..{lim.yaw_max_deg:.1f} deg"
+    )
+
+
+def exceeding_sides(autopilot: AngleLimits, scene: AngleLimits) -> dict[str, float]:
+    """The sides where the autopilot's limits go past the scene's range -> the scene's value there."""
+    out: dict[str, float] = {}
+    for name in ("pitch_min_deg", "yaw_min_deg"):
+        if getattr(autopilot, name) < getattr(scene, name) - LIMIT_SLACK_DEG:
+            out[name] = getattr(scene, name)
+    for name in ("pitch_max_deg", "yaw_max_deg"):
+        if getattr(autopilot, name) > getattr(scene, name) + LIMIT_SLACK_DEG:
+            out[name] = getattr(scene, name)
+    return out
+
+
+def _limits_from_280(fields: Any) -> AngleLimits | None:
+    try:
+        vals = [math.degrees(float(fields[k])) for k in ("pitch_min", "pitch_max", "yaw_min", "yaw_max")]
+    except (KeyError, TypeError, ValueError):
+        return None
+    if not all(math.isfinite(v) for v in vals) or vals[0] > vals[1] or vals[2] > vals[3]:
+        return None
+    return AngleLimits(pitch_min_deg=vals[0], pitch_max_deg=vals[1], yaw_min_deg=vals[2], yaw_max_deg=vals[3])
+
+
+class CameraBridge:
+    """Renders ``scene`` at the attitude an autopilot reports; see the module docstring."""
+
+    def __init__(self, scene: Scene, config: BridgeConfig, recorder: Recorder | None = None) -> None:
+        self.scene = scene
+        self.config = config
+        self.recorder: Recorder = recorder or NullRecorder()
+        self.camera = VirtualCamera(scene.frame_size, config.camera)
+        self.scene_range = self.camera.limits()
+        """The angles over which the rendered view can move."""
+        self.fps = float(scene.fps)
+        if not (math.isfinite(self.fps) and self.fps > 0):
+            raise ConfigError(f"scene {scene.name}: fps must be > 0, got {scene.fps}")
+        n = scene.frame_count
+        self.frame_count = n if config.max_frames is None else min(n, config.max_frames)
+        self.metrics = MonitoringMetrics()
+        self.autopilot: tuple[int, int] | None = None
+        """``(sysid, compid)`` of the autopilot followed."""
+        self.autopilot_type: int | None = None
+        self.autopilot_limits: AngleLimits | None = None
+        """The limits the gimbal manager reported (280), after any ``set_limits``."""
+        self.limits_warning: str | None = None
+        self.limits_set: dict[str, float] = {}
+        """The parameters ``set_limits`` changed (name -> value the autopilot confirmed)."""
+        self.frames_delivered = 0
+        self.frames_fresh = 0
+        self.frames_outside_range = 0
+        self.bad_frames = 0
+        self.attitude_reports = 0
+        self.interval_requests = 0
+        self.error: str | None = None
+        self._ages_ms: deque[float] = deque(maxlen=LATENCY_SAMPLES_KEPT)
+        self._cond = threading.Condition()
+        self._latest: _Report | None = None
+        self._acks: dict[int, Incoming] = {}
+        self._messages: dict[str, Incoming] = {}
+        self._params: dict[str, float] = {}
+        self._stop = threading.Event()
+        self._finished = threading.Event()
+        self._threads: list[threading.Thread] = []
+        self._video = MjpegStreamer(config.video_url)
+        self._mav = MavEndpoint(
+            config.autopilot_url,
+            system_id=config.system_id,
+            on_message=self._on_message,
+            recorder=self.recorder,
+            signing_key_path=config.signing_key_path,
+            source_component=config.component_id,
+        )
+        self._started = False
+        self._t0_ns: int | None = None
+
+    # --- lifecycle --------------------------------------------------------------------------
+    def start(self) -> None:
+        """Serve the video, find the autopilot, ask for its attitude, check its limits, start rendering.
+
+        LinkError naming the URL when there is no autopilot or no attitude within ``connect_timeout_s``.
+        """
+        if self._started:
+            return
+        self._started = True
+        cfg = self.config
+        self._video.start()
+        self._mav.open()
+        self._spawn(self._heartbeat_loop, "bridge-heartbeat")
+        try:
+            self._wait_autopilot()
+            self._request_attitude()
+            self._check_limits()
+            self._wait_first_attitude()
+        except BaseException:
+            self.stop()
+            raise
+        self.recorder.record_run_info(self._run_info())
+        self._event("info", f"bridge following {cfg.autopilot_url}: video {self.video_uri}")
+        self._spawn(self._frame_loop, "bridge-frames")
+
+    def wait_finished(self, timeout_s: float | None = None) -> bool:
+        """True once the last frame was rendered (or the frame loop stopped)."""
+        return self._finished.wait(timeout_s)
+
+    def stop(self) -> None:
+        """Stop rendering and close the socket and the stream; idempotent. The recorder stays open."""
+        self._stop.set()
+        with self._cond:
+            self._cond.notify_all()
+        for t in self._threads:
+            if t is not threading.current_thread():
+                t.join(timeout=5.0)
+        self._threads.clear()
+        self._mav.close()
+        self._video.close()
+
+    @property
+    def video_uri(self) -> str:
+        return self._video.uri
+
+    @property
+    def video(self) -> MjpegStreamer:
+        return self._video
+
+    # --- what it measured -------------------------------------------------------------------
+    def report(self) -> dict[str, Any]:
+        """The monitoring metrics and the bridge's own counts (JSON-ready)."""
+        with self._cond:
+            result = self.metrics.result().as_dict()
+            ages = list(self._ages_ms)
+            frames = self.frames_delivered
+            out: dict[str, Any] = {
+                **result,
+                "frames_delivered": frames,
+                "bad_frames": self.bad_frames,
+                "frames_fresh_attitude": self.frames_fresh,
+                "fresh_attitude_pct": 100.0 * self.frames_fresh / frames if frames else 0.0,
+                "frames_outside_scene_range": self.frames_outside_range,
+                "attitude_reports": self.attitude_reports,
+                "attitude_rate_hz": self._measured_rate_hz(),
+            }
+        if ages:
+            ages.sort()
+            out["attitude_age_ms"] = {
+                "p50": statistics.median(ages),
+                "p95": ages[min(len(ages) - 1, int(0.95 * len(ages)))],
+                "max": ages[-1],
+            }
+        else:
+            out["attitude_age_ms"] = None
+        out["autopilot_limits_deg"] = None if self.autopilot_limits is None else _limits_dict(self.autopilot_limits)
+        out["scene_range_deg"] = _limits_dict(self.scene_range)
+        out["limits_warning"] = self.limits_warning
+        out["limits_set"] = dict(self.limits_set)
+        return out
+
+    def _measured_rate_hz(self) -> float:
+        if self._t0_ns is None or not self.attitude_reports:
+            return 0.0
+        return self.attitude_reports / max((time.monotonic_ns() - self._t0_ns) / 1e9, 1e-9)
+
+    # --- MAVLink in ---------------------------------------------------------------------------
+    def _on_message(self, msg: Incoming) -> None:
+        f = msg.fields
+        t = msg.msg_type
+        if t == "HEARTBEAT":
+            if (
+                self.autopilot is None
+                and msg.src_component == AUTOPILOT_COMPID
+                and int(f.get("autopilot", MAV_AUTOPILOT_INVALID)) != MAV_AUTOPILOT_INVALID
+            ):
+                with self._cond:
+                    self.autopilot = (msg.src_system, msg.src_component)
+                    self.autopilot_type = int(f["autopilot"])
+                    self._cond.notify_all()
+            return
+        ap = self.autopilot
+        if ap is None or msg.src_system != ap[0]:
+            return
+        if t == "GIMBAL_DEVICE_ATTITUDE_STATUS":
+            if msg.src_component == AUTOPILOT_COMPID or msg.src_component in GIMBAL_COMPIDS:
+                self._on_attitude(msg)
+        elif t == "COMMAND_ACK":
+            if int(f.get("target_system", 0)) in (0, self.config.system_id) and int(
+                f.get("target_component", 0)
+            ) in (0, self.config.component_id):
+                with self._cond:
+                    self._acks[int(f["command"])] = msg
+                    self._cond.notify_all()
+        elif t == "PARAM_VALUE":
+            name = f.get("param_id", "")
+            name = name.decode("ascii", "replace") if isinstance(name, bytes | bytearray) else str(name)
+            with self._cond:
+                self._params[name.split("\x00", 1)[0]] = float(f.get("param_value", math.nan))
+                self._cond.notify_all()
+        elif t == "GIMBAL_MANAGER_INFORMATION":
+            with self._cond:
+                self._messages[t] = msg
+                self._cond.notify_all()
+
+    def _on_attitude(self, msg: Incoming) -> None:
+        try:
+            q = [float(v) for v in msg.fields["q"]]
+        except (KeyError, TypeError, ValueError):
+            return
+        if not all(math.isfinite(v) for v in q):
+            return
+        roll, pitch, yaw = euler_deg_from_quaternion(q)
+        att = GimbalAttitude(
+            pitch_deg=pitch, yaw_deg=yaw, roll_deg=roll, time_boot_ms=int(msg.fields.get("time_boot_ms", 0))
+        )
+        with self._cond:
+            seq = self._latest.seq + 1 if self._latest is not None else 1
+            self._latest = _Report(att, time.monotonic_ns(), seq)
+            self.attitude_reports += 1
+            if self._t0_ns is None:
+                self._t0_ns = time.monotonic_ns()
+            self._cond.notify_all()
+
+    # --- MAVLink out --------------------------------------------------------------------------
+    def _send(self, msg_type: str, fields: dict[str, Any]) -> None:
+        self._mav.send(Outgoing(msg_type, fields, self.config.component_id))
+
+    def _command(self, command: int, params: tuple[float, ...]) -> Incoming | None:
+        """COMMAND_LONG to the autopilot, retried; its COMMAND_ACK or None."""
+        assert self.autopilot is not None
+        p = (*params, *(0.0,) * (7 - len(params)))
+        for attempt in range(self.config.retries + 1):
+            with self._cond:
+                self._acks.pop(command, None)
+            self._send(
+                "COMMAND_LONG",
+                {
+                    "target_system": self.autopilot[0],
+                    "target_component": self.autopilot[1],
+                    "command": command,
+                    "confirmation": attempt,
+                    **{f"param{i + 1}": float(v) for i, v in enumerate(p)},
+                },
+            )
+            with self._cond:
+                if self._cond.wait_for(
+                    lambda: command in self._acks or self._stop.is_set(), timeout=self.config.command_timeout_s
+                ):
+                    return self._acks.get(command)
+        return None
+
+    def _request_attitude(self) -> None:
+        self.interval_requests += 1
+        interval_us = 1e6 / self.config.attitude_rate_hz
+        ack = self._command(CMD_SET_MESSAGE_INTERVAL, (MSG_GIMBAL_DEVICE_ATTITUDE_STATUS, interval_us))
+        if ack is None or int(ack.fields["result"]) != MAV_RESULT_ACCEPTED:
+            why = "no answer" if ack is None else MAV_RESULT_NAMES.get(int(ack.fields["result"]), "?")
+            self._event("warning", f"SET_MESSAGE_INTERVAL(285, {self.config.attitude_rate_hz:g} Hz): {why}")
+
+    def _manager_information(self) -> AngleLimits | None:
+        with self._cond:
+            self._messages.pop("GIMBAL_MANAGER_INFORMATION", None)
+        for _ in range(self.config.retries + 1):
+            self._command(CMD_REQUEST_MESSAGE, (MSG_GIMBAL_MANAGER_INFORMATION,))
+            with self._cond:
+                if self._cond.wait_for(
+                    lambda: "GIMBAL_MANAGER_INFORMATION" in self._messages or self._stop.is_set(),
+                    timeout=self.config.command_timeout_s,
+                ):
+                    msg = self._messages.get("GIMBAL_MANAGER_INFORMATION")
+                    return None if msg is None else _limits_from_280(msg.fields)
+        return None
+
+    def _set_param(self, name: str, value: float) -> float | None:
+        """PARAM_SET and wait for the PARAM_VALUE; the value now in force, None without an answer."""
+        assert self.autopilot is not None
+        for _ in range(self.config.retries + 1):
+            with self._cond:
+                self._params.pop(name, None)
+            self._send(
+                "PARAM_SET",
+                {
+                    "target_system": self.autopilot[0],
+                    "target_component": self.autopilot[1],
+                    "param_id": name.encode(),
+                    "param_value": float(value),
+                    "param_type": MAV_PARAM_TYPE_REAL32,
+                },
+            )
+            with self._cond:
+                if self._cond.wait_for(
+                    lambda: name in self._params or self._stop.is_set(), timeout=self.config.command_timeout_s
+                ):
+                    return self._params.get(name)
+        return None
+
+    # --- start-up steps ----------------------------------------------------------------------
+    def _wait_autopilot(self) -> None:
+        cfg = self.config
+        with self._cond:
+            found = self._cond.wait_for(lambda: self.autopilot is not None, timeout=cfg.connect_timeout_s)
+        if not found:
+            raise LinkError(f"{cfg.autopilot_url}: no autopilot HEARTBEAT within {cfg.connect_timeout_s:g} s")
+        self._event("info", f"following the autopilot {self.autopilot[0]}/{self.autopilot[1]} on {cfg.autopilot_url}")
+
+    def _wait_first_attitude(self) -> None:
+        cfg = self.config
+        with self._cond:
+            got = self._cond.wait_for(lambda: self._latest is not None, timeout=cfg.connect_timeout_s)
+        if not got:
+            raise LinkError(
+                f"{cfg.autopilot_url}: no GIMBAL_DEVICE_ATTITUDE_STATUS within {cfg.connect_timeout_s:g} s "
+                "(is a gimbal configured? ArduPilot: MNT1_TYPE; PX4: MNT_MODE_IN/MNT_MODE_OUT)"
+            )
+
+    def _check_limits(self) -> None:
+        limits = self._manager_information()
+        if limits is None:
+            self._event("warning", "no usable GIMBAL_MANAGER_INFORMATION: cannot check the gimbal limits")
+            return
+        self.autopilot_limits = limits
+        sides = exceeding_sides(limits, self.scene_range)
+        if not sides:
+            self._event("info", f"gimbal limits {limits_text(limits)} within the scene's range")
+            return
+        ardupilot = self.autopilot_type == MAV_AUTOPILOT_ARDUPILOTMEGA
+        fix = " ".join(f"{LIMIT_PARAMS[k]}={v:.1f}" for k, v in sides.items())
+        how = (
+            f"set {fix}, or rerun with --set-limits" if ardupilot else "narrow them on the autopilot's gimbal device"
+        )
+        self.limits_warning = (
+            f"the autopilot's gimbal limits {limits_text(limits)} exceed the scene's range "
+            f"{limits_text(self.scene_range)}: beyond it the view stays at the scene's edge while the gimbal "
+            f"keeps turning, and the controller chases what it cannot centre; {how}"
+        )
+        if not (self.config.set_limits and ardupilot):
+            self._event("warning", self.limits_warning)
+            if self.config.set_limits:
+                self._event("warning", "--set-limits: only ArduPilot's MNT1_* limits can be set")
+            return
+        for side, value in sides.items():
+            name = LIMIT_PARAMS[side]
+            got = self._set_param(name, round(value, 2))
+            if got is None or abs(got - round(value, 2)) > 0.01:
+                raise LinkError(f"{self.config.autopilot_url}: PARAM_SET {name}={value:.2f} not confirmed (got {got})")
+            self.limits_set[name] = got
+        confirmed = self._manager_information()
+        if confirmed is None or exceeding_sides(confirmed, self.scene_range):
+            raise LinkError(
+                f"{self.config.autopilot_url}: after PARAM_SET the gimbal manager reports "
+                f"{'nothing' if confirmed is None else limits_text(confirmed)}, still beyond the scene's range"
+            )
+        self.autopilot_limits = confirmed
+        self.limits_warning = None
+        self._event("info", f"gimbal limits set to {limits_text(confirmed)} ({', '.join(self.limits_set)})")
+
+    # --- threads ----------------------------------------------------------------------------------
+    def _spawn(self, target: Any, name: str) -> None:
+        t = threading.Thread(target=target, name=name, daemon=True)
+        t.start()
+        self._threads.append(t)
+
+    def _heartbeat_loop(self) -> None:
+        """1 Hz heartbeat; the 285 stream asked for again when it stops (an autopilot reboot forgets it)."""
+        last_request = time.monotonic()
+        while not self._stop.is_set():
+            self._send(
+                "HEARTBEAT",
+                {
+                    "type": MAV_TYPE_CAMERA,
+                    "autopilot": MAV_AUTOPILOT_INVALID,
+                    "base_mode": 0,
+                    "custom_mode": 0,
+                    "system_status": MAV_STATE_ACTIVE,
+                },
+            )
+            with self._cond:
+                latest = self._latest
+            now = time.monotonic()
+            timeout = self.config.attitude_timeout_s
+            stale = latest is None or (time.monotonic_ns() - latest.arrived_ns) / 1e9 > timeout
+            if self.autopilot is not None and latest is not None and stale and now - last_request > timeout:
+                last_request = now
+                self._event("warning", f"no attitude for {timeout:g} s: asking for the 285 stream again")
+                self._request_attitude()
+            self._stop.wait(1.0)
+
+    def _frame_loop(self) -> None:
+        k = 0
+        last_seq = 0
+        period_s = 1.0 / (self.fps * self.config.speed)
+        try:
+            if self.config.wait_for_viewer:
+                self._event("info", f"waiting for a client on {self.video_uri} before frame 0")
+                while not self._stop.is_set() and not self._video.wait_for_client(0.5):
+                    pass
+            t0 = time.monotonic()
+            for k in range(self.frame_count):
+                wait = t0 + k * period_s - time.monotonic()
+                if wait > 0 and self._stop.wait(wait):
+                    break
+                if self._stop.is_set():
+                    break
+                last_seq = self._render(k, last_seq)
+        except Exception as e:
+            self.error = f"bridge frame loop failed at frame {k}: {type(e).__name__}: {e}"
+            log.exception("bridge frame loop failed at frame %d", k)
+            self.recorder.record_event(time.monotonic_ns(), "error", self.error)
+        finally:
+            self._finished.set()
+            self._event(
+                "error" if self.error else "info",
+                f"bridge {'stopped' if self.error else 'finished'} after {self.frames_delivered} frames: "
+                f"{self.metrics.result().as_dict()}",
+            )
+
+    def _render(self, k: int, last_seq: int) -> int:
+        with self._cond:
+            report = self._latest
+        assert report is not None  # start() waited for the first one
+        now_ns = time.monotonic_ns()
+        att = report.attitude
+        pitch, yaw = self.scene_range.clamp(att.pitch_deg, att.yaw_deg)  # the scene has no pixels beyond
+        outside = abs(pitch - att.pitch_deg) > LIMIT_SLACK_DEG or abs(yaw - att.yaw_deg) > LIMIT_SLACK_DEG
+        try:
+            image = self.camera.render_scene(self.scene, k, pitch, yaw)
+        except DataError as e:
+            with self._cond:
+                self.bad_frames += 1
+            self._event("warning", f"frame {k} skipped: {e}")
+            return last_seq
+        targets = self.scene.targets(k)
+        truth = view_truth(targets, self.camera.window(pitch, yaw))
+        with self._cond:
+            self.metrics.update(truth.count, truth.centroid_distance_px)
+            self.frames_delivered += 1
+            self.frames_fresh += int(report.seq != last_seq)
+            self.frames_outside_range += int(outside)
+            self._ages_ms.append((now_ns - report.arrived_ns) / 1e6)
+            running: dict[str, Any] = {
+                **self.metrics.result().as_dict(),
+                "bad_frames": self.bad_frames,
+                "frames_fresh_attitude": self.frames_fresh,
+                "frames_outside_scene_range": self.frames_outside_range,
+            }
+        t_ns = time.monotonic_ns()
+        self.recorder.record_truth(t_ns, self._truth_record(k, truth, targets, att, running))
+        self.recorder.record_frame(t_ns, k, image)
+        self._video.publish(image)
+        return report.seq
+
+    @staticmethod
+    def _truth_record(k: int, truth: Any, targets: Any, att: GimbalAttitude, running: dict[str, Any]) -> TruthRecord:
+        win = truth.window
+        boxes = [
+            (t.id, t.box.left - win.left, t.box.top - win.top, t.box.width, t.box.height)
+            for t in targets
+            if t.box.intersection_area(win) > 0
+        ]
+        return TruthRecord(
+            frame_index=k,
+            boxes=boxes,
+            visible_ids=[t.id for t in truth.visible],
+            centroid_px=truth.centroid_px,
+            label_x=truth.label.x,
+            label_y=truth.label.y,
+            pitch_deg=att.pitch_deg,
+            yaw_deg=att.yaw_deg,
+            metrics=running,
+        )
+
+    # --- events ---------------------------------------------------------------------------------
+    def _event(self, level: str, text: str) -> None:
+        getattr(log, level)(text)
+        self.recorder.record_event(time.monotonic_ns(), level, text)  # type: ignore[arg-type]
+
+    def _run_info(self) -> dict[str, Any]:
+        c = self.config
+        return {
+            "component": "bridge",
+            "scene": getattr(self.scene, "name", "scene"),
+            "frames": self.frame_count,
+            "fps": self.fps,
+            "speed": c.speed,
+            "autopilot_url": c.autopilot_url,
+            "autopilot": list(self.autopilot) if self.autopilot else None,
+            "autopilot_type": self.autopilot_type,
+            "video_uri": self.video_uri,
+            "attitude_rate_hz": c.attitude_rate_hz,
+            "wait_for_viewer": c.wait_for_viewer,
+            "camera": {
+                "window_size": list(c.camera.window_size),
+                "output_size": list(c.camera.output_size),
+                "fov_h_deg": self.camera.fov.h_deg,
+                "fov_v_deg": self.camera.fov.v_deg,
+            },
+            "scene_range_deg": _limits_dict(self.scene_range),
+            "autopilot_limits_deg": None if self.autopilot_limits is None else _limits_dict(self.autopilot_limits),
+            "limits_set": dict(self.limits_set),
+        }
+
+
+def _limits_dict(lim: AngleLimits) -> dict[str, float]:
+    return {
+        "pitch_min": lim.pitch_min_deg,
+        "pitch_max": lim.pitch_max_deg,
+        "yaw_min": lim.yaw_min_deg,
+        "yaw_max": lim.yaw_max_deg,
+    }
+
+
+__all__ = ["BridgeConfig", "CameraBridge", "exceeding_sides", "limits_text"]
+
