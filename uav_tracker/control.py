@@ -41,7 +41,8 @@ ControlMode = Literal["angle", "rate"]
 """The ``--mode`` names: :class:`AngleLaw` and :class:`RateLaw`."""
 CONTROL_MODES: tuple[ControlMode, ...] = ("angle", "rate")
 
-FULL_CIRCLE_DEG = 360.0 - 1e-6
+FULL_CIRCLE_DEG = 360.0 - 0.01
+"""Yaw limits at least this wide are the full circle (280 carries float32 radians: +-180 arrives as +-180.000005)."""
 
 
 def wraps_yaw(limits: AngleLimits) -> bool:
