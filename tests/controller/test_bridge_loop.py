@@ -1,29 +1,27 @@
 """The loop as it runs against an autopilot's own SITL, and the wind-up guard in closed loop.
 
-* Bridge: our SITL with no camera plays the external autopilot (two MAVLink ports), the camera
-  bridge follows its gimbal and serves MJPEG, and the controller (``run``'s parts: the MAVLink
-  link, the OpenCV video source, C3Net) talks to the autopilot itself -- real UDP and HTTP on
-  127.0.0.1, free-running, not lock-stepped. Its metrics must be within 10 % of ``replay``'s.
+* Bridge (:func:`uav_lab.bridged.run_bridged`): our SITL with no camera plays the external
+  autopilot (two MAVLink ports), the camera bridge follows its gimbal and serves MJPEG, and the
+  controller (``run``'s parts: the MAVLink link, the OpenCV video source, C3Net) talks to the
+  autopilot itself -- real UDP and HTTP on 127.0.0.1, free-running, not lock-stepped. Its metrics
+  must be within 10 % of ``replay``'s.
 * Wind-up: an ArduPilot-flavour SITL whose manager reports its default +-180 yaw while the view
   (and so the gimbal) stops at the scene's edge.
 """
 
 from __future__ import annotations
 
-import threading
-
 import pytest
 from ctl_fakes import ScriptedSteering
 from ctl_sitl import WalkerScene, free_port
 
-from sitl.bridge import BridgeConfig, CameraBridge
 from sitl.scenes import SceneSpec, open_scene
 from sitl.vehicle import SitlConfig, SitlVehicle
+from uav_lab.bridged import run_bridged
 from uav_lab.replay import ReplayConfig, run_replay, steering_factory
 from uav_tracker.controller import Controller, ControllerConfig
-from uav_tracker.geometry.camera import CameraConfig, VirtualCamera
+from uav_tracker.geometry.camera import VirtualCamera
 from uav_tracker.link.mavlink import MavlinkGimbalLink, MavlinkLinkConfig
-from uav_tracker.sources.opencv import VideoCaptureSource
 from uav_tracker.steering import C3NetSteering
 from uav_tracker.types import Displacement
 
@@ -31,63 +29,14 @@ METRICS = ("avg_targets_in_fov", "monitoring_time", "avg_centroid_distance_px")
 SCENE = SceneSpec(source="synthetic", seed=0, frames=60)
 
 
-def run_through_bridge(spec: SceneSpec) -> tuple[dict, Controller, MavlinkGimbalLink]:
-    """Autopilot (no camera) + bridge (--set-limits, --wait-for-viewer) + controller; the bridge's report."""
-    bridge_port, controller_port = free_port(), free_port()
-    autopilot = SitlVehicle(
-        None,
-        SitlConfig(
-            mavlink_url=f"udpout:127.0.0.1:{bridge_port}",
-            extra_mavlink_urls=(f"udpout:127.0.0.1:{controller_port}",),
-            autopilot_only=True,
-            lockstep=False,
-        ),
-    )
-    bridge = CameraBridge(
-        open_scene(spec),
-        BridgeConfig(
-            autopilot_url=f"udpin:127.0.0.1:{bridge_port}",
-            video_url="http://127.0.0.1:0/video.mjpg",
-            set_limits=True,
-            wait_for_viewer=True,
-        ),
-    )
-    link = MavlinkGimbalLink(MavlinkLinkConfig(url=f"udpin:127.0.0.1:{controller_port}", heartbeat_timeout_s=3.0))
-    stop = threading.Event()
-    link.open()
-    autopilot.start()
-    try:
-        bridge.start()  # sets the limits before the controller reads them
-        link.connect(timeout_s=20)
-        source = VideoCaptureSource(bridge.video_uri)
-        source.open()  # the bridge's first frame waits for this viewer
-        controller = Controller(
-            source, C3NetSteering.from_path(None), link, ControllerConfig(fov=CameraConfig().fov, record_frames=False)
-        )
-        loop = threading.Thread(target=controller.run, kwargs={"stop_event": stop}, daemon=True)
-        loop.start()
-        try:
-            assert bridge.wait_finished(120)
-        finally:
-            stop.set()
-            loop.join(10)
-            source.close()
-    finally:
-        link.disconnect()
-        bridge.stop()
-        autopilot.stop()
-    assert bridge.error is None
-    return bridge.report(), controller, link
-
-
 def test_the_bridge_closes_the_loop_within_ten_percent_of_replay():
     replay = run_replay(open_scene(SCENE), ReplayConfig(flavour="ardupilot"), steering_factory("c3net"))
-    bridged, controller, link = run_through_bridge(SCENE)
+    bridged = run_bridged(open_scene(SCENE), C3NetSteering.from_path(None))
     assert bridged["frames"] == replay["frames"] == 60
-    assert controller.stats.setpoints_sent > 30  # the controller steered, through the autopilot
+    assert bridged["setpoints_sent"] > 30  # the controller steered, through the autopilot
     assert bridged["frames_outside_scene_range"] == 0  # the limits were set to the scene's range
     scene_range = VirtualCamera(open_scene(SCENE).frame_size).limits()
-    assert link.limits().yaw_max_deg == pytest.approx(scene_range.yaw_max_deg, abs=0.05)
+    assert bridged["controller_limits_deg"]["yaw_max"] == pytest.approx(scene_range.yaw_max_deg, abs=0.05)
     assert bridged["fresh_attitude_pct"] > 50.0
     for key in METRICS:
         assert bridged[key] == pytest.approx(replay[key], rel=0.10), (key, bridged[key], replay[key])

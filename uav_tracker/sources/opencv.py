@@ -124,10 +124,17 @@ class VideoCaptureSource(FrameSource):
         self._stop.set()
         with self._cond:
             self._cond.notify_all()
+        grabbing = False
         if self._thread is not None:
             self._thread.join(timeout=5.0)
+            grabbing = self._thread.is_alive()
             self._thread = None
-        if self._cap is not None:
+        if self._cap is not None and grabbing:
+            # the grabber is still blocked in cap.read() (a live stream that sends nothing and stays open):
+            # releasing the capture under it crashes FFmpeg, so leave it to the daemon thread
+            log.warning("%s: the grabber is still reading after 5 s; leaving the capture open", self.url)
+            self._cap = None
+        elif self._cap is not None:
             self._cap.release()
             self._cap = None
 
