@@ -13,7 +13,7 @@ if TYPE_CHECKING:
 
 EPILOG = """examples:
   uav-tracker eval                                               # S2L2, TUD, synthetic seeds 0 and 900, all methods
-  uav-tracker eval --methods c3net,hog,tinyyolo,oracle,static --scenes S2L2,TUD,synthetic:0,synthetic:900 \\
+  uav-tracker eval --methods c3net,hog,tinyyolo,pdn,oracle,static --scenes S2L2,TUD,synthetic:0,synthetic:900 \\
       --out reports/eval
   uav-tracker eval --methods c3net,hog --scenes synthetic:0:60 --tables 3 --jobs 1   # a quick look
   uav-tracker eval --scenes ../shared/data/MOT15/TUD-Stadtmitte --still ../shared/data/MOT15/TUD-Stadtmitte@0:60
@@ -22,10 +22,11 @@ SCENES (comma-separated): S2L2 and TUD (under --data-root), synthetic[:SEED[:FRA
 or any MOT folder (img/ + gt.txt). Table 2 uses each scene's held-out windows (S2L2: frames 300-359 and
 370-435, the model card's validation and test ranges) unless --still names the sources.
 Methods: c3net (the shipped model or --model), hog (SVM-HOG + SORT), tinyyolo (YOLOv3-tiny + SORT),
-oracle (true centroid), static (camera never moves).
+pdn (the PDN trained here, models/pdn.onnx or --pdn-model, + SORT), oracle (true centroid), static (camera
+never moves).
 """
 
-DEFAULT_METHODS = "c3net,hog,tinyyolo,oracle,static"
+DEFAULT_METHODS = "c3net,hog,tinyyolo,pdn,oracle,static"
 DEFAULT_SCENES = "S2L2,TUD,synthetic:0,synthetic:900"
 
 

@@ -147,8 +147,9 @@ def markdown(report: dict[str, Any], figures: list[str]) -> str:
         lines.append(f"* **{m}**: `{json.dumps(_jsonable(info), sort_keys=True)}`")
     lines += [
         "",
-        "HOG and tinyYOLO thresholds were tuned on PETS2009 S2L2 frames 0-289 only (the training split) with "
-        "`python benchmarks/tune_detectors.py`; every method steers through the same WMA / Eq. 1 / MAVLink path.",
+        "HOG, tinyYOLO and PDN thresholds were tuned on PETS2009 S2L2 frames 0-289 only (the training split) with "
+        "`python benchmarks/tune_detectors.py`, and the PDN was trained on the same split and windows as C3Net "
+        "(`models/PDN_CARD.md`); every method steers through the same WMA / Eq. 1 / MAVLink path.",
         "",
     ]
     if report["table2"]:
