@@ -6,6 +6,7 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+from uav_tracker.errors import ConfigError
 from uav_tracker.geometry.boxes import Box, Target
 from uav_tracker.geometry.image import normalised_displacement
 from uav_tracker.types import Displacement
@@ -53,3 +54,20 @@ def view_truth(targets: Sequence[Target], window: Box) -> ViewTruth:
         centroid = (cx, cy)
     label = normalised_displacement(centroid, (window.width, window.height))
     return ViewTruth(window=window, visible=visible, hidden=hidden, centroid_px=centroid, label=label)
+
+
+def labelled_target_label(truth: ViewTruth) -> Displacement:
+    """The control label towards the one annotated target of a single-target view, in view or not.
+
+    The oracle of a single-target scene steers to the labelled target even once it has left the
+    view (it knows where it is); ``(0, 0)`` (hold) when the annotation says it is hidden. The label
+    is clipped to [-1, 1] like every label. More than one annotated target is a ConfigError.
+    """
+    targets = (*truth.visible, *truth.hidden)
+    if len(targets) > 1:
+        raise ConfigError(f"labelled_target_label: a single-target view, got {len(targets)} targets")
+    if not targets:
+        return Displacement(0.0, 0.0)
+    cx, cy = targets[0].box.centre
+    window = truth.window
+    return normalised_displacement((cx - window.left, cy - window.top), (window.width, window.height))
