@@ -13,7 +13,7 @@ from uav_tracker.geometry.truth import ViewTruth, view_truth
 
 
 def scene_info(scene: Scene) -> dict[str, object]:
-    """Frames, size, fps, box and id counts, people per frame (min/mean/max), boxes partly outside."""
+    """Frames, size, fps, annotation kind, box and id counts, people per frame (min/mean/max), boxes partly outside."""
     w, h = scene.frame_size
     counts = []
     ids: set[int] = set()
@@ -34,6 +34,7 @@ def scene_info(scene: Scene) -> dict[str, object]:
         "frames": scene.frame_count,
         "size": [w, h],
         "fps": scene.fps,
+        "annotation": scene.annotation,
         "boxes": int(sum(counts)),
         "targets": len(ids),
         "ids": sorted(ids),
@@ -52,6 +53,12 @@ def scene_info(scene: Scene) -> dict[str, object]:
     }
 
 
+ANNOTATION_TEXT = {
+    "multi": "multi-target (every person in view is boxed)",
+    "single": "single-target (one labelled target per frame, others unlabelled: metrics score only it)",
+}
+
+
 def format_info(info: dict[str, object]) -> str:
     """Human-readable lines for :func:`scene_info`."""
     pf: dict = info["per_frame"]  # type: ignore[assignment]
@@ -61,10 +68,12 @@ def format_info(info: dict[str, object]) -> str:
     lines = [
         f"scene      {info['name']}",
         f"frames     {info['frames']}  ({size[0]}x{size[1]} px, {info['fps']:g} fps)",  # type: ignore[index]
+        f"annotation {ANNOTATION_TEXT.get(str(info.get('annotation')), info.get('annotation'))}",
         f"boxes      {info['boxes']}  ({info['boxes_partly_outside']} partly outside the frame)",
         f"targets    {info['targets']} ids: {shown}",
         f"per frame  min {pf['min']}  mean {pf['mean']:.2f}  max {pf['max']}  "
-        f"({info['frames_without_targets']} frames with nobody)",
+        f"({info['frames_without_targets']} frames "
+        f"{'with the target hidden' if info.get('annotation') == 'single' else 'with nobody'})",
     ]
     if info.get("box_height_px"):
         bh = info["box_height_px"]

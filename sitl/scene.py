@@ -3,6 +3,11 @@
 Frames are **BGR** uint8 ``HxWx3`` arrays (OpenCV order). Frame indices are 0-based here;
 loaders translate from their file format's numbering. :class:`Box` and :class:`Target` live in
 :mod:`uav_tracker.geometry.boxes` (the onboard package shares them) and are re-exported here.
+
+A scene declares how it is annotated (:attr:`Scene.annotation`, one of
+:data:`uav_tracker.metrics.ANNOTATION_KINDS`): ``multi`` (every person in view is boxed) or
+``single`` (one labelled target per frame, others unlabelled: OTB, UAV123). The SITL and
+``replay`` report the metrics that fit it.
 """
 
 from __future__ import annotations
@@ -11,13 +16,17 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
+from uav_tracker.errors import ConfigError, DataError
 from uav_tracker.geometry.boxes import Box, Target
+from uav_tracker.metrics import ANNOTATION_KINDS, AnnotationKind
 
 
 class Scene(ABC):
     """An annotated sequence. Subclasses: MOT folder, PETS XML, video + gt, VisDrone, synthetic."""
 
     name: str = "scene"
+    annotation: AnnotationKind = "multi"
+    """``multi``: every person in view is boxed; ``single``: at most one (labelled) target per frame."""
 
     @property
     @abstractmethod
@@ -72,4 +81,24 @@ class Scene(ABC):
         self.close()
 
 
-__all__ = ["Box", "Scene", "Target"]
+def declare_annotation(scene: Scene, kind: str) -> Scene:
+    """Declare ``scene``'s annotation kind (``multi`` or ``single``); returns the scene.
+
+    ``single`` is checked: a frame with more than one box raises :class:`DataError` naming it (the
+    labelled target would be ambiguous).
+    """
+    if kind not in ANNOTATION_KINDS:
+        raise ConfigError(f"annotation must be one of {ANNOTATION_KINDS}, got {kind!r}")
+    if kind == "single":
+        for i in range(scene.frame_count):
+            n = len(scene.targets(i))
+            if n > 1:
+                raise DataError(
+                    f"{scene.name}: frame {i} has {n} boxes; a single-target scene has at most one per frame "
+                    "(use --annotation multi)"
+                )
+    scene.annotation = kind  # type: ignore[assignment]  # checked against ANNOTATION_KINDS above
+    return scene
+
+
+__all__ = ["Box", "Scene", "Target", "declare_annotation"]

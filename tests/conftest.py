@@ -30,3 +30,13 @@ def pets_s2l2_dir() -> Path:
 @pytest.fixture(scope="session")
 def tud_dir() -> Path:
     return _sequence("MOT15/TUD-Stadtmitte")
+
+
+@pytest.fixture(scope="session")
+def uav123_person11_dir() -> Path:
+    return _sequence("UAV123/person11")
+
+
+@pytest.fixture(scope="session")
+def uav123_group1_1_dir() -> Path:
+    return _sequence("UAV123/group1_1")

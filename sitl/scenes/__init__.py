@@ -2,20 +2,28 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
-from sitl.scene import Scene
-from uav_tracker.errors import DataError
+from sitl.scene import Scene, declare_annotation
+from uav_tracker.errors import ConfigError, DataError
+from uav_tracker.metrics import ANNOTATION_KINDS
+
+ANNOTATION_CHOICES = ("auto", *ANNOTATION_KINDS)
 
 
 @dataclass(frozen=True, kw_only=True)
 class SceneSpec:
     """How the CLI names a scene.
 
-    ``source`` is a path (MOT folder, video file, PETS XML, VisDrone annotation file) or ``synthetic``.
-    ``gt`` is a MOT gt.txt for a video; ``images`` the image folder for XML / VisDrone annotations.
-    ``seed``/``frames`` configure the synthetic generator.
+    ``source`` is a path (MOT folder, OTB/UAV123 folder, video file, PETS XML, VisDrone or
+    ``x,y,w,h`` box file) or ``synthetic``. ``gt`` is a MOT gt.txt for a video; ``images`` the image
+    folder for XML / VisDrone / box-file annotations. ``seed``/``frames`` configure the synthetic generator.
+
+    ``annotation``: ``auto`` (the loader's: ``single`` for OTB/UAV123 box files and for MOT folders that
+    keep one beside gt.txt, :data:`sitl.scenes.otb.SINGLE_TARGET_MARKERS`; ``multi`` otherwise), or
+    ``multi`` / ``single`` to declare it. ``fps`` overrides the frame rate of image-folder scenes.
     """
 
     source: str
@@ -23,35 +31,70 @@ class SceneSpec:
     images: str | None = None
     seed: int = 0
     frames: int | None = None
+    annotation: str = "auto"
+    fps: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.annotation not in ANNOTATION_CHOICES:
+            raise ConfigError(f"annotation must be one of {ANNOTATION_CHOICES}, got {self.annotation!r}")
+        if self.fps is not None and not (math.isfinite(self.fps) and self.fps > 0):
+            raise ConfigError(f"fps must be > 0, got {self.fps}")
 
 
 def open_scene(spec: SceneSpec) -> Scene:
-    """Open the scene named by ``spec``; raise :class:`DataError` naming the file when it cannot."""
+    """Open the scene named by ``spec`` with its declared annotation kind.
+
+    Raises :class:`DataError` naming the file when it cannot, or when ``single`` is declared for a
+    scene with more than one box in a frame.
+    """
+    scene, kind = _open(spec)
+    try:
+        return declare_annotation(scene, kind if spec.annotation == "auto" else spec.annotation)
+    except BaseException:
+        scene.close()
+        raise
+
+
+def _open(spec: SceneSpec) -> tuple[Scene, str]:
+    """The scene and its annotation kind when ``auto``."""
     if spec.source == "synthetic":
         from sitl.scenes.synthetic import SyntheticConfig, SyntheticScene
 
+        if spec.fps is not None:
+            raise ConfigError("--fps applies to image-folder scenes, not to 'synthetic'")
         cfg = SyntheticConfig(seed=spec.seed, frames=spec.frames or SyntheticConfig().frames)
-        return SyntheticScene(cfg)
+        return SyntheticScene(cfg), "multi"
     path = Path(spec.source)
     if not path.exists():
-        raise DataError(f"{path}: no such file or folder (expected a MOT folder, a video, a PETS XML or 'synthetic')")
+        raise DataError(
+            f"{path}: no such file or folder (expected a MOT or OTB/UAV123 folder, a video, a PETS XML or 'synthetic')"
+        )
+    fps = {} if spec.fps is None else {"fps": spec.fps}
     if path.is_dir():
         from sitl.scenes.mot import MotScene
+        from sitl.scenes.otb import RECT_FILE, RectScene, has_single_target_marker
 
-        return MotScene(path)
+        if not any(p.is_file() for p in (path / "gt.txt", path / "gt" / "gt.txt")) and (path / RECT_FILE).is_file():
+            return RectScene.from_folder(path, **fps), "single"
+        return MotScene(path, **fps), "single" if has_single_target_marker(path) else "multi"
     suffix = path.suffix.lower()
     if suffix == ".xml":
         from sitl.scenes.pets import PetsXmlScene
 
         if spec.images is None:
             raise DataError(f"{path}: a PETS XML scene needs --images DIR")
-        return PetsXmlScene(path, Path(spec.images))
+        return PetsXmlScene(path, Path(spec.images), **fps), "multi"
     if suffix == ".txt" and spec.images is not None:
+        from sitl.scenes.otb import RectScene, is_rect_file
         from sitl.scenes.visdrone import VisDroneScene
 
-        return VisDroneScene(path, Path(spec.images))
+        if is_rect_file(path):
+            return RectScene(path, Path(spec.images), **fps), "single"
+        return VisDroneScene(path, Path(spec.images), **fps), "multi"
     from sitl.scenes.video import VideoScene
 
     if spec.gt is None:
         raise DataError(f"{path}: a video scene needs --gt gt.txt (MOT format)")
-    return VideoScene(path, Path(spec.gt))
+    if spec.fps is not None:
+        raise ConfigError(f"{path}: --fps applies to image-folder scenes; a video has its own rate")
+    return VideoScene(path, Path(spec.gt)), "multi"

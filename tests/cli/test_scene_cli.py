@@ -8,6 +8,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from single_target_kit import write_otb_sequence
 
 from uav_tracker.cli import main
 
@@ -151,3 +152,27 @@ def test_dataset_bad_args_are_one_line(tmp_path: Path, capsys: pytest.CaptureFix
     )
     assert rc == 2
     assert "val_fraction" in _one_line_error(capsys)
+
+
+def test_info_says_which_annotation_kind(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    folder = write_otb_sequence(tmp_path / "walker")
+    assert main(["scene", "info", str(folder)]) == 0
+    out = capsys.readouterr().out
+    assert "annotation single-target (one labelled target per frame" in out
+    assert "(1 frames with the target hidden)" in out
+    assert main(["scene", "info", str(folder), "--annotation", "multi", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["annotation"] == "multi"
+    assert main(["scene", "info", "synthetic", "--frames", "5"]) == 0
+    assert "annotation multi-target (every person in view is boxed)" in capsys.readouterr().out
+    assert main(["scene", "info", "synthetic", "--frames", "5", "--annotation", "single"]) == 2
+    assert "a single-target scene has at most one per frame" in _one_line_error(capsys)
+
+
+@pytest.mark.data
+def test_info_on_uav123_says_single_target(
+    uav123_person11_dir: Path, uav123_group1_1_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    for folder, frames in ((uav123_person11_dir, 241), (uav123_group1_1_dir, 445)):
+        assert main(["scene", "info", str(folder), "--fps", "10", "--json"]) == 0
+        info = json.loads(capsys.readouterr().out)
+        assert (info["annotation"], info["frames"], info["size"], info["fps"]) == ("single", frames, [1280, 720], 10)

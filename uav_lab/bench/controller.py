@@ -42,6 +42,7 @@ class PreloadedScene(Scene):
     def __init__(self, scene: Scene, frames: int) -> None:
         n = min(frames, scene.frame_count)
         self.name = f"{getattr(scene, 'name', 'scene')} (preloaded)"
+        self.annotation = scene.annotation
         self._fps = scene.fps
         self._size = scene.frame_size
         self._frames = [scene.frame(i) for i in range(n)]

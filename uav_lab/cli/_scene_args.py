@@ -5,14 +5,21 @@ from __future__ import annotations
 import argparse
 
 from sitl.flavours import FLAVOUR_NAMES
-from sitl.scenes import SceneSpec
+from sitl.scenes import ANNOTATION_CHOICES, SceneSpec
 
 SCENE_HELP = """SCENE is one of:
   synthetic                       the procedural plaza (--seed, --frames)
   DIR                             a MOT folder (img/ + gt.txt)
+  DIR                             an OTB/UAV123 folder (groundtruth_rect.txt, images in img/ or beside it)
   VIDEO --gt gt.txt               a video file with MOT-format ground truth
   FILE.xml --images DIR           PETS2009 / CVML XML annotations + image folder
-  FILE.txt --images DIR           VisDrone-MOT annotations + image folder
+  FILE.txt --images DIR           VisDrone-MOT annotations, or an x,y,w,h box file (UAV123 anno/), + image folder
+
+Annotation (--annotation): 'multi' scenes box every person in view; 'single' scenes (OTB, UAV123) box
+ONE labelled target per frame while others walk unlabelled, so only that target is scored (kept in
+view %, its distance from the centre). auto: single for x,y,w,h box files and for MOT folders that
+keep groundtruth_rect.txt or original_groundtruth_rect.txt beside gt.txt (the shared UAV123 folders),
+multi otherwise.
 """
 
 
@@ -31,11 +38,34 @@ def add_scene_arguments(parser: argparse.ArgumentParser, *, positional: bool = T
     g.add_argument(
         "--frames", type=int, default=None, metavar="N", help="length of the synthetic scene in frames (default 600)"
     )
+    g.add_argument(
+        "--annotation",
+        choices=ANNOTATION_CHOICES,
+        default="auto",
+        help="how the scene is annotated: multi (every person boxed), single (one labelled target per frame; "
+        "metrics score only it) or auto (default: see below)",
+    )
+    g.add_argument(
+        "--fps",
+        type=float,
+        default=None,
+        metavar="HZ",
+        help="frame rate of an image-folder scene (default: seqinfo.ini, else 7 for MOT/PETS, 25 VisDrone, "
+        "30 OTB/UAV123 box files; the shared UAV123 folders are the 10 fps release: --fps 10)",
+    )
 
 
 def scene_spec_from_args(args: argparse.Namespace) -> SceneSpec:
     """The :class:`SceneSpec` named by the arguments of :func:`add_scene_arguments`."""
-    return SceneSpec(source=args.scene, gt=args.gt, images=args.images, seed=args.seed, frames=args.frames)
+    return SceneSpec(
+        source=args.scene,
+        gt=args.gt,
+        images=args.images,
+        seed=args.seed,
+        frames=args.frames,
+        annotation=getattr(args, "annotation", "auto"),
+        fps=getattr(args, "fps", None),
+    )
 
 
 def add_vehicle_arguments(p: argparse.ArgumentParser) -> None:
