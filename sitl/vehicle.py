@@ -24,7 +24,11 @@ After the last frame (scene end or ``max_frames``) the feed ends. Free-running
 A frame the scene cannot produce (a corrupt or missing image file: :class:`DataError`) is skipped
 and counted in :attr:`SitlVehicle.bad_frames`: nothing is rendered, no frame goes to the feed or the
 stream (so lock-step stays one frame -> one setpoint), the metrics leave it out, and a warning
-goes to the log (also in ``/sitl/metrics`` as ``bad_frames``). Any other failure stops the frame
+goes to the log (also in ``/sitl/metrics`` as ``bad_frames``).
+
+On a single-target scene (``scene.annotation == "single"``) the vehicle also keeps the labelled
+target's metrics (:meth:`SitlVehicle.single_target_result`); they, not the multi-target count, are
+what fits such a scene. Any other failure stops the frame
 loop; :attr:`SitlVehicle.error` then says why, and callers must not report the metrics as complete.
 """
 
@@ -59,7 +63,7 @@ from sitl.video import MjpegStreamer
 from uav_tracker.errors import ConfigError, DataError
 from uav_tracker.geometry.camera import VirtualCamera
 from uav_tracker.geometry.truth import ViewTruth, view_truth
-from uav_tracker.metrics import MonitoringMetrics, MonitoringResult
+from uav_tracker.metrics import MonitoringMetrics, MonitoringResult, SingleTargetMetrics, SingleTargetResult
 from uav_tracker.recording import NullRecorder, Recorder, TruthRecord
 from uav_tracker.types import AngleLimits, Frame, GimbalAttitude
 
@@ -111,6 +115,10 @@ class SitlVehicle:
             )
         )
         self.metrics = MonitoringMetrics()
+        self.single_target: SingleTargetMetrics | None = (
+            SingleTargetMetrics() if getattr(scene, "annotation", "multi") == "single" else None
+        )
+        """The labelled target's metrics on a single-target scene; None on a multi-target one."""
         self.frames_delivered = 0
         self.lockstep_timeouts = 0
         self.unknown_messages = 0
@@ -225,6 +233,11 @@ class SitlVehicle:
         """The paper's monitoring metrics over the frames delivered so far."""
         with self._lock:
             return self.metrics.result()
+
+    def single_target_result(self) -> SingleTargetResult | None:
+        """The labelled target's metrics so far on a single-target scene; None on a multi-target one."""
+        with self._lock:
+            return None if self.single_target is None else self.single_target.result()
 
     def truth(self, frame_index: int) -> ViewTruth:
         """Ground truth of a delivered frame (one of the last :data:`TRUTH_FRAMES_KEPT`); IndexError otherwise."""
@@ -377,7 +390,7 @@ class SitlVehicle:
                 time.monotonic_ns(),
                 "error" if self.error else "info",
                 f"SITL {'stopped' if self.error else 'finished'} after {self.frames_delivered} frames{bad}: "
-                f"{self.result().as_dict()}",
+                f"{self.result().as_dict() if self.single_target is None else self.single_target_result()}",
             )
 
     def _skip_bad_frame(self, k: int, error: DataError) -> None:
@@ -410,6 +423,14 @@ class SitlVehicle:
             while len(self._truths) > TRUTH_FRAMES_KEPT:
                 self._truths.popitem(last=False)
             running: dict[str, Any] = {**self.metrics.result().as_dict(), "bad_frames": self.bad_frames}
+            if self.single_target is not None:
+                self.single_target.update(truth)
+                single = self.single_target.result()
+                running.update(
+                    annotated_frames=single.annotated_frames,
+                    target_in_fov_pct=single.target_in_fov_pct,
+                    target_distance_px=single.target_distance_px,
+                )
         t_ns = time.monotonic_ns()
         self.recorder.record_truth(t_ns, self._truth_record(k, truth, targets, pitch, yaw, running))
         self.recorder.record_frame(t_ns, k, image)
@@ -465,6 +486,7 @@ class SitlVehicle:
         return {
             "component": "sitl",
             "scene": getattr(self.scene, "name", "scene"),
+            "annotation": getattr(self.scene, "annotation", "multi"),
             "frames": self.frame_count,
             "fps": self.fps,
             "flavour": c.flavour,

@@ -6,6 +6,12 @@ speaking MAVLink to ``udpout:127.0.0.1:PORT``), connects a :class:`MavlinkGimbal
 scene ends. It returns the paper's three monitoring metrics, the frame count and the loop's
 frames per second. Every steering method starts from the same initial camera position.
 
+The metrics fit the scene's annotation (``result["annotation"]``, :attr:`sitl.scene.Scene.annotation`):
+on a ``multi`` scene the paper's three (:data:`JSON_KEYS`); on a ``single`` scene (one labelled
+target, others unlabelled: UAV123) the labelled target's kept-in-view percentage and distance
+(:data:`SINGLE_TARGET_JSON_KEYS`), and never the multi-target count, which such an annotation
+cannot support. The oracle of a single-target scene steers to the labelled target.
+
 Frames the scene cannot produce (a corrupt image file) are skipped by the SITL and counted in
 ``bad_frames``; the metrics are over the other ``frames``. A SITL that stops early for any other
 reason, or does not finish, raises :class:`SimulationError`: partial metrics are never returned as a run.
@@ -27,6 +33,7 @@ from sitl.scene import Scene
 from uav_tracker.controller import Controller, ControllerConfig, ControllerStats
 from uav_tracker.errors import ConfigError, UavTrackerError
 from uav_tracker.geometry.camera import CameraConfig
+from uav_tracker.geometry.truth import labelled_target_label
 from uav_tracker.link.mavlink import PROTOCOLS, MavlinkGimbalLink, MavlinkLinkConfig
 from uav_tracker.perception.methods import DETECTOR_METHODS, DetectorMethodConfig, detector_steering
 from uav_tracker.recording import Direction, Level, NullRecorder, Recorder, StepRecord, TruthRecord, records_nothing
@@ -38,6 +45,22 @@ METHODS = ("c3net", *DETECTOR_METHODS, "oracle", "static")
 FLAVOURS = FLAVOUR_NAMES
 GIMBALS = ("ideal", "realistic")
 JSON_KEYS = ("avg_targets_in_fov", "monitoring_time", "avg_centroid_distance_px", "frames", "fps", "bad_frames")
+SINGLE_TARGET_JSON_KEYS = (
+    "annotation",
+    "target_in_fov_pct",
+    "target_distance_px",
+    "annotated_frames",
+    "frames",
+    "fps",
+    "bad_frames",
+)
+MULTI_TARGET_KEYS = ("avg_targets_in_fov", "monitoring_time", "avg_centroid_distance_px")
+"""The paper's metrics: absent from a single-target scene's result."""
+
+
+def json_keys(annotation: str) -> tuple[str, ...]:
+    """The keys ``replay --json`` prints for a scene of this annotation kind."""
+    return SINGLE_TARGET_JSON_KEYS if annotation == "single" else JSON_KEYS
 
 
 class SimulationError(UavTrackerError):
@@ -96,7 +119,7 @@ def steering_factory(
     ``detectors`` says where the YOLO and PDN files are), ``oracle`` (ground truth), ``static``.
     """
     if method == "oracle":
-        return lambda sitl: OracleSteering(lambda k: sitl.truth(k).label)
+        return _oracle
     if method == "static":
         return lambda sitl: StaticSteering()
     if method == "c3net":
@@ -113,6 +136,13 @@ def steering_factory(
 
         return fresh
     raise ConfigError(f"method must be one of {METHODS}, got {method!r}")
+
+
+def _oracle(sitl: Any) -> SteeringMethod:
+    """Ground truth: the visible targets' centroid, or on a single-target scene the labelled target (in view or not)."""
+    if getattr(sitl.scene, "annotation", "multi") == "single":
+        return OracleSteering(lambda k: labelled_target_label(sitl.truth(k)))
+    return OracleSteering(lambda k: sitl.truth(k).label)
 
 
 class _SitlSideRecorder:
@@ -193,6 +223,7 @@ def run_replay(
         {
             "command": "replay",
             "scene": getattr(scene, "name", "scene"),
+            "annotation": getattr(scene, "annotation", "multi"),
             "flavour": config.flavour,
             "gimbal": config.gimbal,
             "protocol": config.protocol,
@@ -228,10 +259,24 @@ def run_replay(
             f"{getattr(scene, 'name', 'scene')}: the SITL did not finish within {config.finish_timeout_s:.0f} s "
             f"({done} rendered; no metrics reported)"
         )
+    single = sitl.single_target_result()
+    scored: dict[str, Any] = (
+        {
+            "annotation": "single",
+            "target_in_fov_pct": single.target_in_fov_pct,
+            "target_distance_px": single.target_distance_px,
+            "annotated_frames": single.annotated_frames,
+        }
+        if single is not None
+        else {
+            "avg_targets_in_fov": result.avg_targets_in_fov,
+            "monitoring_time": result.monitoring_time,
+            "avg_centroid_distance_px": result.avg_centroid_distance_px,
+            "annotation": "multi",
+        }
+    )
     out: dict[str, Any] = {
-        "avg_targets_in_fov": result.avg_targets_in_fov,
-        "monitoring_time": result.monitoring_time,
-        "avg_centroid_distance_px": result.avg_centroid_distance_px,
+        **scored,
         "frames": result.frames,
         "fps": stats.frames / elapsed_s if elapsed_s > 0 else 0.0,
         "bad_frames": sitl.bad_frames,

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from uav_lab.cli._scene_args import add_scene_arguments, add_vehicle_arguments, scene_spec_from_args
+from uav_lab.cli._scene_args import SCENE_HELP, add_scene_arguments, add_vehicle_arguments, scene_spec_from_args
 from uav_tracker.cli._log_args import open_log
 from uav_tracker.cli.run import add_controller_arguments, controller_config_from_args
 from uav_tracker.perception.names import DETECTOR_METHODS
@@ -18,6 +18,7 @@ EPILOG = """examples:
   uav-tracker replay ../shared/data/PETS2009/S2L2 --flavour px4 --gimbal realistic
   uav-tracker replay synthetic --method oracle --json       # ground-truth baseline, JSON for scripts
   uav-tracker replay synthetic --protocol legacy --log logs/replay.mcap
+  uav-tracker replay ../shared/data/UAV123/person11 --fps 10 --gimbal realistic   # single-target metrics
 """
 
 
@@ -38,10 +39,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="closed loop: SITL + controller over UDP, lock-step; prints the monitoring metrics",
         description="Start the SITL (autopilot + gimbal manager + virtual camera) on a scene and the "
         "controller, connected over real MAVLink/UDP on 127.0.0.1 in lock-step, run the whole scene and "
-        "print the paper's monitoring metrics: average targets in the field of view, monitoring time "
-        "[% of frames with a target] and average centroid distance [px], with frames and frames/s. "
+        "print the monitoring metrics that fit the scene's annotation, with frames and frames/s. A multi-target "
+        "scene (every person boxed: PETS, TUD, synthetic) gets the paper's three: average targets in the field of "
+        "view, monitoring time [% of frames with a target] and average centroid distance [px]. A single-target "
+        "scene (one labelled person, others unlabelled: OTB, UAV123; see --annotation) gets the labelled target's: "
+        "target in FoV [% of the frames it is annotated in, > 50% of its box in view] and its mean distance from "
+        "the image centre [px, over the frames it is in view]; there the oracle steers to that target. "
         "Frames whose image does not decode are skipped and counted (bad_frames); the metrics leave them out.",
-        epilog=EPILOG,
+        epilog=EPILOG + "\n" + SCENE_HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     _add_scene_arguments(p)
@@ -50,8 +55,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--method",
         choices=("c3net", *DETECTOR_METHODS, "oracle", "static"),
         default="c3net",
-        help="steering: c3net (default), hog / tinyyolo / pdn (detector + SORT baselines), oracle (true centroid) "
-        "or static (camera never moves)",
+        help="steering: c3net (default), hog / tinyyolo / pdn (detector + SORT baselines), oracle (true centroid; "
+        "on a single-target scene the labelled target) or static (camera never moves)",
     )
     p.add_argument("--yolo-dir", default=str(DEFAULT_YOLO_DIR),
                    help="tinyyolo: folder with yolov3-tiny.cfg + yolov3-tiny.weights (default: ../shared/models)")
@@ -64,7 +69,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from sitl.scenes import open_scene
-    from uav_lab.replay import JSON_KEYS, ReplayConfig, run_replay, steering_factory
+    from uav_lab.replay import ReplayConfig, json_keys, run_replay, steering_factory
     from uav_tracker.geometry.camera import CameraConfig
 
     camera = CameraConfig(fov_h_deg=args.fov_h)
@@ -103,19 +108,35 @@ def main(args: argparse.Namespace) -> int:
         recorder.close()
         scene.close()
     if args.json:
-        print(json.dumps({k: result[k] for k in JSON_KEYS}))
+        print(json.dumps({k: result[k] for k in json_keys(result["annotation"])}))
         return 0
-    dist = result["avg_centroid_distance_px"]
     print(f"scene            {getattr(scene, 'name', args.scene if hasattr(args, 'scene') else '?')}")
     print(f"method           {result['method']} ({result['flavour']}, {result['gimbal']} gimbal, {result['protocol']})")
-    print(f"targets in FoV   {result['avg_targets_in_fov']:.2f}")
-    print(f"monitoring time  {result['monitoring_time']:.1f} %")
-    print(f"centroid dist.   {'n/a' if dist is None else f'{dist:.1f} px'}")
+    for line in metric_lines(result):
+        print(line)
     bad = result["bad_frames"]
     skipped = f" (+{bad} bad frame{'s' if bad != 1 else ''} skipped, see the log)" if bad else ""
     print(f"frames           {result['frames']}{skipped}")
     print(f"fps              {result['fps']:.1f}")
     return 0
+
+
+def metric_lines(result: dict[str, Any]) -> list[str]:
+    """The table lines of the metrics that fit the scene's annotation (``result["annotation"]``)."""
+    if result.get("annotation") == "single":
+        pct, dist = result["target_in_fov_pct"], result["target_distance_px"]
+        return [
+            "annotation       single target (only the labelled target is scored)",
+            f"target in FoV    {'n/a' if pct is None else f'{pct:.1f} %'} of {result['annotated_frames']} "
+            "annotated frames",
+            f"target dist.     {'n/a' if dist is None else f'{dist:.1f} px'}",
+        ]
+    dist = result["avg_centroid_distance_px"]
+    return [
+        f"targets in FoV   {result['avg_targets_in_fov']:.2f}",
+        f"monitoring time  {result['monitoring_time']:.1f} %",
+        f"centroid dist.   {'n/a' if dist is None else f'{dist:.1f} px'}",
+    ]
 
 
 def _controller_config(args: argparse.Namespace, camera: Any) -> Any:

@@ -123,8 +123,10 @@ def main(args: argparse.Namespace) -> int:
         recorder.close()
         scene.close()
     result = sitl.result().as_dict()
+    single = sitl.single_target_result()
+    scored = result if single is None else {"annotation": "single", **single.as_dict()}
     report = {
-        **result,
+        **scored,
         "frames_delivered": sitl.frames_delivered,
         "bad_frames": sitl.bad_frames,
         "interrupted": interrupted.is_set(),
@@ -139,10 +141,10 @@ def main(args: argparse.Namespace) -> int:
     if args.json:
         print(json.dumps(report))
         return 0
-    dist = result["avg_centroid_distance_px"]
     bad = f" (+{sitl.bad_frames} bad skipped, see the log)" if sitl.bad_frames else ""
     print(f"frames           {result['frames']}{bad}{' (interrupted)' if interrupted.is_set() else ''}")
-    print(f"targets in FoV   {result['avg_targets_in_fov']:.2f}")
-    print(f"monitoring time  {result['monitoring_time']:.1f} %")
-    print(f"centroid dist.   {'n/a' if dist is None else f'{dist:.1f} px'}")
+    from uav_lab.cli.replay import metric_lines
+
+    for line in metric_lines(report):
+        print(line)
     return 0
