@@ -95,6 +95,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     e.add_argument("--stride", type=int, default=2, help="use every N-th frame (default 2)")
     e.add_argument("--seed", type=int, default=123, help="seed of the window positions (default 123)")
     e.add_argument("--json", action="store_true", help="print JSON instead of the table")
+    e.add_argument("--calibration", type=Path, default=None, metavar="PNG",
+                   help="write the presence output's calibration plot (models with a presence output)")
     e.set_defaults(func=_evaluate)
 
 
@@ -157,6 +159,10 @@ def _evaluate(args: argparse.Namespace) -> int:
     predictor = load_predictor(path, backend=backend, threads=2)
     cfg = EvalConfig(windows_per_frame=args.windows, stride=args.stride, seed=args.seed)
     results = [evaluate(predictor, parse_data_spec(s), cfg) for s in args.data]
+    if args.calibration is not None:
+        from uav_lab.training.evaluate import plot_calibration
+
+        plot_calibration(results, str(args.calibration))
     if args.json:
         print(json.dumps([r.as_dict() for r in results], indent=1))
     else:

@@ -88,7 +88,8 @@ def still_predictor(method: str, settings: MethodSettings) -> StillPredictor:
         def c3net(images: list[np.ndarray], labels: np.ndarray) -> np.ndarray:
             if not images:
                 return np.zeros((0, 2), np.float32)
-            return np.concatenate([predictor.predict_batch(images[k : k + 64]) for k in range(0, len(images), 64)])
+            out = [predictor.predict_batch(images[k : k + 64]) for k in range(0, len(images), 64)]
+            return np.concatenate(out)[:, :2]  # a presence output, where there is one, is not a displacement
 
         return c3net
     if method in DETECTOR_METHODS:

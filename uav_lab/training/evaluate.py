@@ -5,6 +5,11 @@ camera) are placed uniformly at random inside the frame. Windows with a visible 
 box inside) go into the error table; windows that no annotated box touches at all are *empty*
 windows, where the ideal output is (0, 0). The scene's clean plate (temporal median: the people
 removed, the paper's ablation) gives more empty windows.
+
+A model with a presence output is also scored as a classifier of "at least one target visible":
+windows with a visible target are positives, empty and plate windows negatives (windows where a
+person only touches the view are left out); accuracy at 0.5, Brier score, and the per-window pairs
+for a calibration plot (:func:`plot_calibration`).
 """
 
 from __future__ import annotations
@@ -60,9 +65,18 @@ class EvalResult:
     plate_n: int
     plate_max_abs: float
     plate_mean_abs: float
+    empty_p99_abs: float = float("nan")
+    """99th percentile of the largest |output| component over empty and plate windows together."""
+    presence_accuracy: float | None = None
+    """Share of windows where presence >= 0.5 matches "a target is visible" (None: no presence output)."""
+    presence_brier: float | None = None
+    presence_pairs: tuple[tuple[float, int], ...] = ()
+    """(predicted presence, 1 if a target is visible) per scored window, for calibration plots."""
 
     def as_dict(self) -> dict[str, float | int | str]:
-        return asdict(self)
+        d = asdict(self)
+        d.pop("presence_pairs")
+        return d
 
 
 def _windows(frame: np.ndarray, targets: tuple, rng: np.random.Generator, cfg: EvalConfig, cam: VirtualCamera):
@@ -104,12 +118,17 @@ def evaluate(predictor: Predictor, spec: DataSpec, cfg: EvalConfig | None = None
                 continue  # someone stood here long enough to survive the median
             plate_imgs.append(cam.render(sf.plate, pitch, yaw))
 
-    def run(images: list[np.ndarray]) -> np.ndarray:
+    presence: list[tuple[np.ndarray, int]] = []
+
+    def run(images: list[np.ndarray], visible: int) -> np.ndarray:
         if not images:
             return np.zeros((0, 2), np.float32)
-        return np.concatenate([predictor.predict_batch(images[k : k + 64]) for k in range(0, len(images), 64)])
+        out = np.concatenate([predictor.predict_batch(images[k : k + 64]) for k in range(0, len(images), 64)])
+        if out.shape[1] > 2:
+            presence.append((out[:, 2], visible))
+        return out[:, :2]
 
-    pred = run(imgs)
+    pred = run(imgs, 1)
     lab = np.asarray(labels, np.float32).reshape(-1, 2)
     err = StillImageError()
     for p, t in zip(pred, lab):
@@ -117,7 +136,7 @@ def evaluate(predictor: Predictor, spec: DataSpec, cfg: EvalConfig | None = None
     table = err.result()
     big = np.abs(lab) >= cfg.sign_min_abs
     direction = float((np.sign(pred[big]) == np.sign(lab[big])).mean()) if big.any() else float("nan")
-    pe, pp = run(empties), run(plate_imgs)
+    pe, pp = run(empties, 0), run(plate_imgs, 0)
 
     def stats(p: np.ndarray) -> tuple[float, float]:
         if len(p) == 0:
@@ -127,24 +146,72 @@ def evaluate(predictor: Predictor, spec: DataSpec, cfg: EvalConfig | None = None
 
     e_max, e_mean = stats(pe)
     p_max, p_mean = stats(pp)
+    nothing = np.concatenate([pe, pp])
+    p99 = float(np.percentile(np.abs(nothing).max(axis=1), 99)) if len(nothing) else float("nan")
+    extra: dict = {"empty_p99_abs": p99}
+    if presence:
+        prob = np.concatenate([p for p, _ in presence]).astype(np.float64)
+        truth = np.concatenate([np.full(len(p), v) for p, v in presence])
+        extra.update(presence_accuracy=float(((prob >= 0.5) == (truth > 0)).mean()),
+                     presence_brier=float(((prob - truth) ** 2).mean()),
+                     presence_pairs=tuple(zip(prob.round(4).tolist(), truth.astype(int).tolist())))
     res = EvalResult(
         scene=spec.name, n=int(table["n"]), mean_x=float(table["mean_x"]), mean_y=float(table["mean_y"]),
         max_x=float(table["max_x"]), max_y=float(table["max_y"]), direction_accuracy=direction,
         empty_n=len(pe), empty_max_abs=e_max, empty_mean_abs=e_mean,
-        plate_n=len(pp), plate_max_abs=p_max, plate_mean_abs=p_mean,
+        plate_n=len(pp), plate_max_abs=p_max, plate_mean_abs=p_mean, **extra,
     )
-    log.info("%s", res)
+    log.info("%s", res.as_dict())
     return res
 
 
 def format_table(results: list[EvalResult]) -> str:
-    """Paper Table 2 layout (mean / max error per component), plus the empty-window columns."""
+    """Paper Table 2 layout (mean / max error per component), plus the empty-window and presence columns."""
+    with_presence = any(r.presence_accuracy is not None for r in results)
     head = (f"{'scene':<28} {'n':>5} {'mean x':>7} {'mean y':>7} {'max x':>7} {'max y':>7} {'dir %':>6} "
-            f"{'empty n':>7} {'empty max|o|':>12} {'plate max|o|':>12}")
+            f"{'empty n':>7} {'empty max|o|':>12} {'plate max|o|':>12} {'p99 |o|':>8}")
+    if with_presence:
+        head += f" {'presence acc':>12} {'brier':>6}"
     lines = [head, "-" * len(head)]
     for r in results:
-        lines.append(
+        line = (
             f"{r.scene:<28} {r.n:>5} {r.mean_x:>7.3f} {r.mean_y:>7.3f} {r.max_x:>7.3f} {r.max_y:>7.3f} "
-            f"{100 * r.direction_accuracy:>6.1f} {r.empty_n:>7} {r.empty_max_abs:>12.3f} {r.plate_max_abs:>12.3f}"
+            f"{100 * r.direction_accuracy:>6.1f} {r.empty_n:>7} {r.empty_max_abs:>12.3f} {r.plate_max_abs:>12.3f} "
+            f"{r.empty_p99_abs:>8.3f}"
         )
+        if with_presence:
+            acc = "n/a" if r.presence_accuracy is None else f"{100 * r.presence_accuracy:.1f} %"
+            brier = "n/a" if r.presence_brier is None else f"{r.presence_brier:.3f}"
+            line += f" {acc:>12} {brier:>6}"
+        lines.append(line)
     return "\n".join(lines)
+
+
+def plot_calibration(results: list[EvalResult], path: str, bins: int = 10) -> None:
+    """Reliability diagram of the presence output: observed share of windows with a target per predicted bin."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax, hist) = plt.subplots(2, 1, figsize=(5.5, 6.5), height_ratios=(3, 1), sharex=True)
+    ax.plot([0, 1], [0, 1], "k:", lw=1, label="perfectly calibrated")
+    edges = np.linspace(0.0, 1.0, bins + 1)
+    for r in results:
+        if not r.presence_pairs:
+            continue
+        p, t = np.asarray(r.presence_pairs, np.float64).T
+        idx = np.clip(np.digitize(p, edges) - 1, 0, bins - 1)
+        xs = [p[idx == b].mean() for b in range(bins) if (idx == b).any()]
+        ys = [t[idx == b].mean() for b in range(bins) if (idx == b).any()]
+        ax.plot(xs, ys, "o-", label=f"{r.scene} (acc {100 * (r.presence_accuracy or 0):.1f} %)")
+        hist.hist(p, bins=edges, histtype="step", label=r.scene)
+    ax.set_ylabel("share of windows with a visible target")
+    ax.set_title("C3Net presence output: calibration on held-out windows")
+    ax.legend(fontsize=7)
+    hist.set_xlabel("predicted presence")
+    hist.set_ylabel("windows")
+    hist.set_yscale("log")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
