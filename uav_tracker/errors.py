@@ -34,6 +34,10 @@ class GimbalRefusedError(UavTrackerError):
     """The gimbal manager refused a command (COMMAND_ACK DENIED/FAILED/UNSUPPORTED)."""
 
 
+class TrackRequestError(UavTrackerError, ValueError):
+    """A request to track (from the ground station) has unusable parameters (names the value and why)."""
+
+
 class SourceError(UavTrackerError, ConnectionError):
     """A frame source cannot be opened or has ended."""
 

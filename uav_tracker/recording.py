@@ -39,6 +39,10 @@ class StepOutcome(StrEnum):
     """The frame was unusable (FrameError): counted, the last setpoint was sent again."""
     NOT_SENT = "not-sent"
     """The link refused (lost, no control) or nothing was known to send."""
+    IDLE = "idle"
+    """Tracking is off (``run --start idle``, or stopped from the ground station): no steering, nothing sent."""
+    SLEWED = "slewed"
+    """Turning to the point the ground station asked to track: that angle setpoint was sent, no steering."""
 
 
 @dataclass(frozen=True, slots=True)

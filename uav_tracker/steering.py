@@ -52,6 +52,14 @@ class SteeringMethod(ABC):
         """Per-stage latency of the last :meth:`predict` (e.g. ``resize``, ``infer``); may be empty."""
         return {}
 
+    def last_group_box(self) -> tuple[float, float, float, float] | None:
+        """The box around the group the last :meth:`predict` steered to, or None when the method has none.
+
+        ``(left, top, right, bottom)`` as fractions of the image width and height (0 = left / top).
+        C3Net has none (it outputs the centroid only); the detector baselines know their tracks' boxes.
+        """
+        return None
+
     def run_info(self) -> dict[str, Any]:
         """What a flight log records about this method (name; model path and hash where there is one)."""
         return {"method": self.name}

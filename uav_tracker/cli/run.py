@@ -7,6 +7,7 @@ import signal
 import sys
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING, Any
@@ -15,6 +16,7 @@ from uav_tracker.cli._log_args import add_log_arguments, open_log
 from uav_tracker.control import CONTROL_MODES
 from uav_tracker.errors import ConfigError
 from uav_tracker.geometry import FieldOfView, vertical_fov_deg
+from uav_tracker.tracking.session import TRACKING_MODES
 
 if TYPE_CHECKING:
     from uav_tracker.controller import ControllerConfig
@@ -25,6 +27,23 @@ EPILOG = """examples:
   uav-tracker run --connect tcp:127.0.0.1:5760 --video 0 --fov-h 62 --log flight.mcap
   uav-tracker run --connect /dev/ttyACM0:921600 --video rtsp://10.0.0.5/stream --protocol v2 \\
       --signing-key ~/.mavlink.key --quiet
+  uav-tracker run --connect udpin:0.0.0.0:14550 --video 0 --start idle    # the ground station starts tracking
+
+ground station control (the MAVLink camera protocol):
+  run announces a camera on the --connect link (HEARTBEAT MAV_TYPE_CAMERA from component --camera-id,
+  CAMERA_INFORMATION with the tracking-point and tracking-rectangle capabilities). A ground station
+  (QGroundControl, MAVSDK's Camera plugin, ...) sends it
+    MAV_CMD_CAMERA_TRACK_POINT      the camera first turns to bring that point to the image centre,
+    MAV_CMD_CAMERA_TRACK_RECTANGLE  ... or the rectangle's centre; then C3Net steers to the centroid of
+                                    everyone in view. The rectangle picks where to look, not whom to
+                                    follow: its size is not used, people outside it count once they
+                                    are in view, nobody inside it is singled out (nor by a point's radius);
+    MAV_CMD_CAMERA_STOP_TRACKING    steering stops and gimbal control is released (as --start idle).
+  Each is ACKed: ACCEPTED, DENIED (bad coordinates, or no gimbal to control: the autopilot is lost),
+  FAILED (the gimbal manager refused control). While tracking, CAMERA_TRACKING_IMAGE_STATUS reports the
+  steering target as a point in the image (0..1) and, where the method knows one, the group's rectangle
+  (NaN for C3Net), at --tracking-status-rate or the interval set with MAV_CMD_SET_MESSAGE_INTERVAL
+  (0 = default, -1 = off). No VIDEO_STREAM_INFORMATION: run reads its video and serves none.
 """
 
 
@@ -69,7 +88,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="run the gimbal controller: video in, MAVLink gimbal commands out",
         description="Run the onboard controller: read frames, estimate where the people are with C3Net, "
         "smooth (WMA), convert to gimbal angles (Eq. 1) and command the gimbal over MAVLink "
-        "(Gimbal Protocol v2, legacy mount control fallback). Ctrl-C releases gimbal control and exits.",
+        "(Gimbal Protocol v2, legacy mount control fallback). It is also a MAVLink camera that a ground "
+        "station switches tracking on and off with (see below). Ctrl-C releases gimbal control and exits.",
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
@@ -103,6 +123,28 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--yolo-dir", default=None, help="tinyyolo: folder with yolov3-tiny.cfg + yolov3-tiny.weights")
     p.add_argument("--yolo-cfg", default=None, help="tinyyolo: the cfg file (overrides --yolo-dir's)")
     p.add_argument("--yolo-weights", default=None, help="tinyyolo: the weights file (overrides --yolo-dir's)")
+    p.add_argument(
+        "--start",
+        choices=TRACKING_MODES,
+        default="tracking",
+        help="tracking (default): steer from the first frame; idle: watch the video and the link but command "
+        "nothing and hold no gimbal control until a ground station sends TRACK_POINT / TRACK_RECTANGLE "
+        "(see below)",
+    )
+    p.add_argument(
+        "--camera-id",
+        type=int,
+        default=100,
+        help="MAVLink component id of our camera, the one ground stations send tracking commands to "
+        "(default 100 = MAV_COMP_ID_CAMERA; 101..105 = CAMERA2..6)",
+    )
+    p.add_argument(
+        "--tracking-status-rate",
+        type=float,
+        default=5.0,
+        metavar="HZ",
+        help="CAMERA_TRACKING_IMAGE_STATUS rate while tracking, until the ground station sets another (default 5)",
+    )
     p.add_argument("--signing-key", metavar="FILE", default=None, help="MAVLink2 signing key (32 bytes or 64 hex)")
     p.add_argument("--system-id", type=int, default=1, help="our MAVLink system id (default 1, the vehicle's)")
     p.add_argument("--component-id", type=int, default=191, help="our MAVLink component id (default 191)")
@@ -126,10 +168,14 @@ class StatusLine:
     ``skipped`` counts every frame that could not be used, the ones the source could not decode included.
     """
 
-    def __init__(self, link: Any, interval_s: float = 0.25, stream: Any = None) -> None:
+    def __init__(
+        self, link: Any, interval_s: float = 0.25, stream: Any = None, phase: Callable[[], str] | None = None
+    ) -> None:
         self.link = link
         self.interval_s = interval_s
         self.stream = stream or sys.stderr
+        self.phase = phase
+        """``idle`` / ``slewing`` / ``tracking`` (the ground station's switch), shown when given."""
         self._last = 0.0
 
     def __call__(self, record: Any, stats: Any) -> None:
@@ -140,8 +186,9 @@ class StatusLine:
         lat = record.latency_ms.get("total", float("nan"))
         pitch, yaw = record.reported_pitch_deg, record.reported_yaw_deg
         att = f"pitch {pitch:+6.1f} yaw {yaw:+6.1f}" if pitch is not None and yaw is not None else "attitude ?"
+        phase = f"{self.phase():8s} | " if self.phase is not None else ""
         line = (
-            f"\r{stats.fps:6.1f} fps | {lat:6.2f} ms | {att} deg | link {self.link.state.value} | "
+            f"\r{stats.fps:6.1f} fps | {lat:6.2f} ms | {phase}{att} deg | link {self.link.state.value} | "
             f"frames {stats.frames} skipped {stats.frames_skipped} holds {stats.holds}   "
         )
         self.stream.write(line)
@@ -162,9 +209,12 @@ class StatusLine:
 
 
 def main(args: argparse.Namespace) -> int:
-    from uav_tracker.controller import Controller
+    from uav_tracker.link.camera import MavlinkCamera
+    from uav_tracker.link.camera_protocol import CameraConfig
     from uav_tracker.link.mavlink import MavlinkGimbalLink, MavlinkLinkConfig
     from uav_tracker.sources import open_source
+    from uav_tracker.tracking.controller import TrackingController
+    from uav_tracker.tracking.session import TrackingMode, TrackingSession
 
     fov_v = args.fov_v if args.fov_v is not None else vertical_fov_deg(args.fov_h, (4, 3))
     fov = FieldOfView(h_deg=args.fov_h, v_deg=fov_v)
@@ -178,7 +228,11 @@ def main(args: argparse.Namespace) -> int:
         protocol=args.protocol,
         signing_key_path=args.signing_key,
         heartbeat_timeout_s=args.heartbeat_timeout,
+        control_on_connect=args.start == "tracking",
     )
+    camera_config = CameraConfig(component_id=args.camera_id, status_rate_hz=args.tracking_status_rate)
+    if camera_config.component_id == link_config.component_id:
+        raise ConfigError(f"--camera-id {args.camera_id} is our --component-id too: pick another")
     steering = _steering(args)
     source = open_source(args.video, loop=args.loop, fps=args.fps)
     recorder = open_log(args)
@@ -189,6 +243,8 @@ def main(args: argparse.Namespace) -> int:
 
     previous = {s: signal.signal(s, on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
     link = MavlinkGimbalLink(link_config, recorder)
+    session = TrackingSession(link, start=TrackingMode(args.start), recorder=recorder)
+    camera = MavlinkCamera(link, session, camera_config, recorder)
     status = None
     try:
         recorder.record_run_info(
@@ -199,13 +255,16 @@ def main(args: argparse.Namespace) -> int:
                 "fov_h_deg": fov.h_deg,
                 "fov_v_deg": fov.v_deg,
                 "protocol": args.protocol,
+                "start": args.start,
+                "camera_component_id": camera_config.component_id,
             }
         )
         source.open()
         link.connect(timeout_s=args.connect_timeout)
-        controller = Controller(source, steering, link, config, recorder)
+        camera.start()
+        controller = TrackingController(source, steering, link, config, recorder, session=session)
         recorder.record_run_info({"control_law": controller.run_info()})
-        status = None if args.quiet else StatusLine(link)
+        status = None if args.quiet else StatusLine(link, phase=lambda: controller.phase)
         controller.run(
             max_frames=args.max_frames,
             stop_event=stop,
@@ -213,6 +272,7 @@ def main(args: argparse.Namespace) -> int:
             on_stall=status.stalled if status is not None else None,
         )
     finally:
+        camera.close()
         link.disconnect()
         source.close()
         recorder.close()

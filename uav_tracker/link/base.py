@@ -3,7 +3,11 @@
 The contract every link keeps (:func:`uav_tracker.link.checks.check_link` checks it):
 
 * ``state`` is DISCONNECTED before :meth:`GimbalLink.connect` and after
-  :meth:`GimbalLink.disconnect`, READY after a successful ``connect``;
+  :meth:`GimbalLink.disconnect`, READY after a successful ``connect`` (IDLE instead for a link
+  configured to connect without taking gimbal control);
+* :meth:`GimbalLink.take_control` makes an IDLE link READY (or says why it cannot),
+  :meth:`GimbalLink.release_control` makes a READY link IDLE: nothing is sent and no gimbal
+  control is held until it is taken again;
 * :meth:`GimbalLink.send` sends only when READY (else None), clamps angles to :meth:`limits`,
   refuses non-finite angles (None), and returns the :class:`~uav_tracker.types.Sent` record of
   what actually went out: a rate command on a link without rate setpoints goes out as its
@@ -26,6 +30,7 @@ class LinkState(StrEnum):
     DISCONNECTED = "disconnected"
     CONNECTING = "connecting"
     READY = "ready"  # autopilot found, gimbal manager known, allowed to command
+    IDLE = "idle"  # autopilot and gimbal found, but not commanding and holding no gimbal control
     NO_CONTROL = "no-control"  # another system holds primary control: we yield
     LOST = "lost"  # no heartbeat for the timeout: commanding stopped
 
@@ -64,6 +69,17 @@ class GimbalLink(ABC):
     @abstractmethod
     def send(self, command: Command) -> Sent | None:
         """Send a setpoint; return what was actually sent (after clamping), None when not sent."""
+
+    def take_control(self) -> str | None:
+        """Start commanding (IDLE -> READY): take gimbal control where the protocol has it.
+
+        None when the link commands afterwards, else why it cannot (not connected, autopilot lost,
+        control refused). Default: a link without idle or control -- nothing to take.
+        """
+        return None
+
+    def release_control(self) -> None:  # noqa: B027 -- optional: most links hold no control to release
+        """Stop commanding (READY -> IDLE) and release gimbal control; idempotent. Default: nothing."""
 
     @property
     def protocol(self) -> str | None:

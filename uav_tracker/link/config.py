@@ -43,6 +43,10 @@ class MavlinkLinkConfig:
     default_limits: AngleLimits = field(default_factory=AngleLimits)
     reclaim_control: bool = True
     """Take primary control again when the manager reports nobody holds it (after we yielded)."""
+    control_on_connect: bool = True
+    """False: ``connect`` finds the autopilot and its gimbal but takes no control and the link is
+    IDLE (sends nothing) until ``take_control()`` -- ``run --start idle``, tracking switched on from
+    the ground station."""
 
     def __post_init__(self) -> None:
         parse_url(self.url)

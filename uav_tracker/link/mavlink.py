@@ -27,7 +27,13 @@
   reason, or (``protocol="auto"``) the legacy fallback;
 * takes control information (281) only from the gimbal manager it talks to (its sysid and compid)
   and attitudes (285) only from that manager or its gimbal device, never from any other sender;
-* releases control (1001 with -3) on :meth:`disconnect`.
+* releases control (1001 with -3) on :meth:`disconnect`;
+* idle (``control_on_connect=False``, :meth:`release_control`): the link finds the autopilot and
+  its gimbal, streams the attitude and heartbeats, but is IDLE -- it sends no setpoint and holds
+  no primary control (no 1001) until :meth:`take_control`; a heartbeat loss and return keeps it
+  idle;
+* other components of ours share the connection (the camera, :mod:`uav_tracker.link.camera`):
+  :meth:`add_listener` hands them every valid message received, :meth:`send_as` sends as them.
 
 Every message in and out goes to ``recorder.record_mavlink``; link events to ``record_event``.
 """
@@ -139,6 +145,9 @@ class MavlinkGimbalLink(GimbalLink):
         self._last_read_error = ""
         self._last_async_warn_ns = 0
         self._worker: threading.Thread | None = None
+        self._engaged = config.control_on_connect  # we want to command (guarded by _cond)
+        self._listeners: list[Callable[[Any], None]] = []
+        self._component_protos: dict[int, Any] = {}  # guarded by _send_lock
         # set by discovery
         self._manager = SetpointTarget(system_id=1, component_id=wire.MAV_COMP_ID_AUTOPILOT1)
         self._limits = config.default_limits
@@ -253,14 +262,89 @@ class MavlinkGimbalLink(GimbalLink):
         self.stats.setpoints_sent += 1
         return sent
 
+    def take_control(self) -> str | None:
+        """IDLE (or yielded) -> READY: take primary control where the protocol needs it; None when READY.
+
+        Otherwise the reason, and the link stays as it was: not connected, the autopilot lost, or
+        the manager refused DO_GIMBAL_MANAGER_CONFIGURE (with ``protocol="auto"`` the link then
+        falls back to legacy mount control, as :meth:`connect` does, and is READY). Blocks for the
+        command's acks: never call it on the reader thread.
+        """
+        with self._cond:
+            state, encoder = self._state, self._encoder
+            if state is LinkState.READY:
+                self._engaged = True
+                return None
+            if encoder is None or state not in (LinkState.IDLE, LinkState.NO_CONTROL):
+                return f"the link to {self.config.url} is {state.value}"
+            self._engaged = True
+        if encoder.needs_primary_control:
+            refusal = self._control.take(self._manager)
+            if refusal is not None:
+                if self.config.protocol == "v2":
+                    with self._cond:
+                        self._engaged = state is LinkState.NO_CONTROL  # a yielded link still waits for control
+                    self._event("warning", f"could not take gimbal control: {refusal}")
+                    return f"the gimbal manager refused control: {refusal}"
+                self._use_legacy(f"gimbal manager refused control ({refusal}); falling back to legacy DO_MOUNT_CONTROL")
+                return None
+        with self._cond:
+            if self._state in (LinkState.IDLE, LinkState.NO_CONTROL):
+                self._set_state_locked(LinkState.READY, "info", f"gimbal control taken: protocol {encoder.protocol}")
+            return None if self._state is LinkState.READY else f"the link to {self.config.url} is {self._state.value}"
+
+    def release_control(self) -> None:
+        """READY -> IDLE: send nothing more and release primary control where we hold it; idempotent.
+
+        A lost link stays LOST (a release is sent once, unacknowledged) and comes back IDLE. Blocks
+        for the release's ack: never call it on the reader thread.
+        """
+        with self._cond:
+            if not self._engaged:
+                return
+            self._engaged = False
+            self._reclaim_due = None
+            state, owner = self._state, self._control.owner
+        encoder = self._encoder
+        if encoder is not None and encoder.needs_primary_control:
+            if state is LinkState.READY or (state is LinkState.NO_CONTROL and owner == self.config.own_id):
+                self._control.release(self._manager, retries=min(self.config.retries, 1))
+            elif state is LinkState.LOST:
+                self._control.release(self._manager, retries=0)
+        with self._cond:
+            if self._state in (LinkState.READY, LinkState.NO_CONTROL):
+                self._set_state_locked(LinkState.IDLE, "info", "not commanding; gimbal control released")
+
+    def add_listener(self, listener: Callable[[Any], None]) -> None:
+        """Call ``listener(msg)`` on the reader thread for every valid message received, from any sender.
+
+        For our other components on this connection (the camera). The listener must return at once
+        (queue the work) and must not raise; an exception is logged and the link goes on.
+        """
+        self._listeners.append(listener)
+
+    def remove_listener(self, listener: Callable[[Any], None]) -> None:
+        """Stop calling ``listener`` (no error when it was not added)."""
+        with contextlib.suppress(ValueError):
+            self._listeners.remove(listener)
+
+    def send_as(self, component_id: int, msg: Any) -> None:
+        """Send ``msg`` (from any :func:`~uav_tracker.link.wire.mavlink2_protocol`) as our component ``component_id``.
+
+        Same system id and signing as the link; recorded like every message out. Nothing is sent
+        before :meth:`open` or after :meth:`disconnect`.
+        """
+        self._send_msg(msg, component_id=component_id)
+
     def disconnect(self) -> None:
         if self._conn is None:
             return
         with self._cond:
             state = self._state
             owner = self._control.owner
+            engaged = self._engaged
             self._releasing = True  # the 281 that follows our release is not control lost
-        if self._encoder is not None and self._encoder.needs_primary_control:
+        if engaged and self._encoder is not None and self._encoder.needs_primary_control:
             if state is LinkState.READY or (state is LinkState.NO_CONTROL and owner == self.config.own_id):
                 self._control.release(self._manager, retries=min(self.config.retries, 1))
             elif state is LinkState.LOST:
@@ -301,7 +385,7 @@ class MavlinkGimbalLink(GimbalLink):
                 raise LinkError(msg)
             self._use_legacy(msg + "; falling back to legacy DO_MOUNT_CONTROL")
             return
-        refusal = self._control.take(self._manager)
+        refusal = self._control.take(self._manager) if self._engaged else None  # idle: take it when asked
         if refusal is not None:
             if cfg.protocol == "v2":
                 raise GimbalRefusedError(f"{cfg.url}: gimbal manager refused DO_GIMBAL_MANAGER_CONFIGURE: {refusal}")
@@ -317,9 +401,18 @@ class MavlinkGimbalLink(GimbalLink):
     def _use(self, encoder: SetpointEncoder) -> None:
         self._encoder = encoder
         self._gated = encoder.needs_primary_control and setpoints_need_control(self._autopilot_type)
-        self._set_state(
-            LinkState.READY, "info", f"gimbal control ready: protocol {encoder.protocol}, limits {self._limits}"
-        )
+        with self._cond:
+            if self._engaged:
+                self._set_state_locked(
+                    LinkState.READY, "info", f"gimbal control ready: protocol {encoder.protocol}, limits {self._limits}"
+                )
+            else:
+                self._set_state_locked(
+                    LinkState.IDLE,
+                    "info",
+                    f"gimbal found (protocol {encoder.protocol}, limits {self._limits}); not commanding, "
+                    "no control held",
+                )
 
     def _request_manager_information(self, attempts: int) -> Any:
         target = self._autopilot_id
@@ -384,13 +477,18 @@ class MavlinkGimbalLink(GimbalLink):
                 why = "no answer" if ack is None else self._commands.describe(ack)
                 self._event("warning", f"SET_MESSAGE_INTERVAL({msg_id}, {rate_hz:g} Hz): {why}")
 
-    def _send_msg(self, msg: Any) -> None:
+    def _send_msg(self, msg: Any, component_id: int | None = None) -> None:
         conn = self._conn
         if conn is None:
             return
         with self._send_lock:
+            proto = conn.mav
+            if component_id is not None and component_id != self.config.component_id:
+                proto = self._component_protos.get(component_id)
+                if proto is None or proto.file is not conn:  # one per component and connection
+                    proto = self._component_protos[component_id] = wire.component_protocol(conn, component_id)
             try:
-                conn.mav.send(msg)
+                proto.send(msg)
             except OSError as e:
                 log.warning("MAVLink send failed on %s: %s", self.config.url, e)
                 return
@@ -438,6 +536,11 @@ class MavlinkGimbalLink(GimbalLink):
         self.stats.messages_in += 1
         if self._record:
             self.recorder.record_mavlink(time.monotonic_ns(), "in", mtype, msg.to_dict(), bytes(msg.get_msgbuf()))
+        for listener in list(self._listeners):
+            try:
+                listener(msg)
+            except Exception:  # a component's bug must not stop the gimbal link
+                log.exception("listener %r failed on %s", listener, mtype)
         src = (msg.get_srcSystem(), msg.get_srcComponent())
         ap = self._autopilot_id
         if mtype == "HEARTBEAT":
@@ -529,13 +632,13 @@ class MavlinkGimbalLink(GimbalLink):
         boot_ms = int(msg.time_boot_ms)
         encoder = self._encoder
         with self._cond:
-            steering = encoder is not None and encoder.needs_primary_control and not self._releasing
+            steering = encoder is not None and encoder.needs_primary_control and not self._releasing and self._engaged
             last_boot_ms, self._status_boot_ms = self._status_boot_ms, boot_ms
             rebooted = (
                 not self._releasing
                 and last_boot_ms is not None
                 and boot_ms + REBOOT_BACKSTEP_MS < last_boot_ms
-                and self._state in (LinkState.READY, LinkState.NO_CONTROL)
+                and self._state in (LinkState.READY, LinkState.NO_CONTROL, LinkState.IDLE)
             )
             if rebooted:
                 self._request_recovery_locked(
@@ -601,7 +704,7 @@ class MavlinkGimbalLink(GimbalLink):
             with self._cond:
                 last = self._last_hb_ns
                 state = self._state
-                if last is not None and state in (LinkState.READY, LinkState.NO_CONTROL):
+                if last is not None and state in (LinkState.READY, LinkState.NO_CONTROL, LinkState.IDLE):
                     age_s = (time.monotonic_ns() - last) / 1e9
                     if age_s > cfg.heartbeat_timeout_s:
                         self.stats.links_lost += 1
@@ -659,7 +762,9 @@ class MavlinkGimbalLink(GimbalLink):
         """The autopilot is back (heartbeat after a loss, or a reboot seen): re-request streams, retake control."""
         self._event(level, f"{reason}: re-acquiring the gimbal")
         self._set_intervals()
-        if self._encoder is not None and self._encoder.needs_primary_control:
+        with self._cond:
+            engaged = self._engaged
+        if engaged and self._encoder is not None and self._encoder.needs_primary_control:
             refusal = self._control.take(self._manager)
             if refusal is not None:
                 why = f"could not retake gimbal control: {refusal}"
@@ -671,9 +776,15 @@ class MavlinkGimbalLink(GimbalLink):
                 return
         with self._cond:
             if self._state in (LinkState.LOST, LinkState.NO_CONTROL):
-                self._set_state_locked(LinkState.READY, "info", "gimbal control ready again")
+                if self._engaged:
+                    self._set_state_locked(LinkState.READY, "info", "gimbal control ready again")
+                else:
+                    self._set_state_locked(LinkState.IDLE, "info", "gimbal back; idle (no control held)")
 
     def _reclaim(self) -> None:
+        with self._cond:
+            if not self._engaged:  # released meanwhile: nothing to take back
+                return
         refusal = self._control.take(self._manager)
         if refusal is None:
             with self._cond:

@@ -50,11 +50,25 @@ MSG_GIMBAL_MANAGER_STATUS: int = mavlink2.MAVLINK_MSG_ID_GIMBAL_MANAGER_STATUS  
 MSG_GIMBAL_MANAGER_SET_ATTITUDE: int = mavlink2.MAVLINK_MSG_ID_GIMBAL_MANAGER_SET_ATTITUDE  # 282
 MSG_GIMBAL_DEVICE_ATTITUDE_STATUS: int = mavlink2.MAVLINK_MSG_ID_GIMBAL_DEVICE_ATTITUDE_STATUS  # 285
 MSG_GIMBAL_MANAGER_SET_PITCHYAW: int = mavlink2.MAVLINK_MSG_ID_GIMBAL_MANAGER_SET_PITCHYAW  # 287
+MSG_HEARTBEAT: int = mavlink2.MAVLINK_MSG_ID_HEARTBEAT  # 0
+MSG_CAMERA_INFORMATION: int = mavlink2.MAVLINK_MSG_ID_CAMERA_INFORMATION  # 259
+MSG_CAMERA_SETTINGS: int = mavlink2.MAVLINK_MSG_ID_CAMERA_SETTINGS  # 260
+MSG_CAMERA_CAPTURE_STATUS: int = mavlink2.MAVLINK_MSG_ID_CAMERA_CAPTURE_STATUS  # 262
+MSG_VIDEO_STREAM_INFORMATION: int = mavlink2.MAVLINK_MSG_ID_VIDEO_STREAM_INFORMATION  # 269
+MSG_CAMERA_TRACKING_IMAGE_STATUS: int = mavlink2.MAVLINK_MSG_ID_CAMERA_TRACKING_IMAGE_STATUS  # 275
 
 MAV_CMD_DO_MOUNT_CONTROL: int = mavlink2.MAV_CMD_DO_MOUNT_CONTROL  # 205
+MAV_CMD_GET_MESSAGE_INTERVAL: int = mavlink2.MAV_CMD_GET_MESSAGE_INTERVAL  # 510
 MAV_CMD_SET_MESSAGE_INTERVAL: int = mavlink2.MAV_CMD_SET_MESSAGE_INTERVAL  # 511
 MAV_CMD_REQUEST_MESSAGE: int = mavlink2.MAV_CMD_REQUEST_MESSAGE  # 512
 MAV_CMD_DO_GIMBAL_MANAGER_CONFIGURE: int = mavlink2.MAV_CMD_DO_GIMBAL_MANAGER_CONFIGURE  # 1001
+MAV_CMD_REQUEST_CAMERA_INFORMATION: int = mavlink2.MAV_CMD_REQUEST_CAMERA_INFORMATION  # 521 (superseded by 512)
+MAV_CMD_REQUEST_CAMERA_SETTINGS: int = mavlink2.MAV_CMD_REQUEST_CAMERA_SETTINGS  # 522 (superseded by 512)
+MAV_CMD_REQUEST_CAMERA_CAPTURE_STATUS: int = mavlink2.MAV_CMD_REQUEST_CAMERA_CAPTURE_STATUS  # 527 (superseded by 512)
+MAV_CMD_REQUEST_VIDEO_STREAM_INFORMATION: int = mavlink2.MAV_CMD_REQUEST_VIDEO_STREAM_INFORMATION  # 2504 (superseded)
+MAV_CMD_CAMERA_TRACK_POINT: int = mavlink2.MAV_CMD_CAMERA_TRACK_POINT  # 2004
+MAV_CMD_CAMERA_TRACK_RECTANGLE: int = mavlink2.MAV_CMD_CAMERA_TRACK_RECTANGLE  # 2005
+MAV_CMD_CAMERA_STOP_TRACKING: int = mavlink2.MAV_CMD_CAMERA_STOP_TRACKING  # 2010
 
 MAV_RESULT_ACCEPTED: int = mavlink2.MAV_RESULT_ACCEPTED
 MAV_RESULT_TEMPORARILY_REJECTED: int = mavlink2.MAV_RESULT_TEMPORARILY_REJECTED
@@ -71,6 +85,20 @@ MAV_TYPE_GIMBAL: int = mavlink2.MAV_TYPE_GIMBAL
 MAV_TYPE_ONBOARD_CONTROLLER: int = mavlink2.MAV_TYPE_ONBOARD_CONTROLLER
 MAV_STATE_ACTIVE: int = mavlink2.MAV_STATE_ACTIVE
 MAV_COMP_ID_AUTOPILOT1: int = mavlink2.MAV_COMP_ID_AUTOPILOT1
+MAV_TYPE_CAMERA: int = mavlink2.MAV_TYPE_CAMERA  # 30
+MAV_COMP_ID_CAMERA: int = mavlink2.MAV_COMP_ID_CAMERA  # 100
+
+CAMERA_CAP_FLAGS_HAS_TRACKING_POINT: int = mavlink2.CAMERA_CAP_FLAGS_HAS_TRACKING_POINT  # 512
+CAMERA_CAP_FLAGS_HAS_TRACKING_RECTANGLE: int = mavlink2.CAMERA_CAP_FLAGS_HAS_TRACKING_RECTANGLE  # 1024
+CAMERA_MODE_VIDEO: int = mavlink2.CAMERA_MODE_VIDEO  # 1
+CAMERA_TRACKING_STATUS_FLAGS_IDLE: int = mavlink2.CAMERA_TRACKING_STATUS_FLAGS_IDLE  # 0
+CAMERA_TRACKING_STATUS_FLAGS_ACTIVE: int = mavlink2.CAMERA_TRACKING_STATUS_FLAGS_ACTIVE  # 1
+CAMERA_TRACKING_STATUS_FLAGS_ERROR: int = mavlink2.CAMERA_TRACKING_STATUS_FLAGS_ERROR  # 2
+CAMERA_TRACKING_STATUS_FLAGS_COASTING: int = mavlink2.CAMERA_TRACKING_STATUS_FLAGS_COASTING  # 8
+CAMERA_TRACKING_MODE_NONE: int = mavlink2.CAMERA_TRACKING_MODE_NONE  # 0
+CAMERA_TRACKING_MODE_POINT: int = mavlink2.CAMERA_TRACKING_MODE_POINT  # 1
+CAMERA_TRACKING_MODE_RECTANGLE: int = mavlink2.CAMERA_TRACKING_MODE_RECTANGLE  # 2
+CAMERA_TRACKING_TARGET_DATA_IN_STATUS: int = mavlink2.CAMERA_TRACKING_TARGET_DATA_IN_STATUS  # 4
 
 MAV_MOUNT_MODE_MAVLINK_TARGETING: int = mavlink2.MAV_MOUNT_MODE_MAVLINK_TARGETING
 GIMBAL_MANAGER_FLAGS_ROLL_LOCK: int = mavlink2.GIMBAL_MANAGER_FLAGS_ROLL_LOCK
@@ -182,7 +210,8 @@ def speak_mavlink2(conn: MavConnection) -> None:
 
     Replaces ``conn.mav`` with a v2 protocol object (same source ids, ``conn.robust_parsing``) and
     marks the connection as v2, so pymavlink's auto-switch on the first received frame
-    (``mavfile.auto_mavlink_version``) never swaps it back and drops the signing state.
+    (``mavfile.auto_mavlink_version``) never swaps it back and drops the signing state. A
+    listening UDP connection also gets a thread-safe ``write`` (:func:`_write_to_a_snapshot_of_peers`).
     Call it before :func:`enable_signing`.
     """
     proto = mavlink2_protocol(system_id=conn.source_system, component_id=conn.source_component, file=conn)
@@ -190,6 +219,30 @@ def speak_mavlink2(conn: MavConnection) -> None:
     conn.mav = proto
     conn.WIRE_PROTOCOL_VERSION = mavlink2.WIRE_PROTOCOL_VERSION
     conn.first_byte = False
+    _write_to_a_snapshot_of_peers(conn)
+
+
+def _write_to_a_snapshot_of_peers(conn: MavConnection) -> None:
+    """Make a listening UDP connection's ``write`` safe while another thread receives.
+
+    pymavlink's ``mavudp.write`` (``udpin``) iterates ``conn.clients`` -- every address heard from --
+    while ``recv`` adds to that set: with a reader thread and a second peer (a ground station beside
+    the autopilot), a send fails with "Set changed size during iteration". This ``write`` sends to
+    a snapshot of the peers instead (what pymavlink does with its default ``timeout=0``: every
+    peer, none dropped), and one unreachable peer does not stop the others.
+    """
+    if not (isinstance(conn, mavutil.mavudp) and conn.udp_server):
+        return
+    port = conn.port
+
+    def write(buf: bytes) -> None:
+        for address in tuple(conn.clients):  # one C-level copy: atomic for the other Python threads
+            try:
+                port.sendto(buf, address)
+            except OSError:
+                continue
+
+    conn.write = write
 
 
 def read_signing_key(path: str | os.PathLike[str]) -> bytes:
@@ -333,11 +386,23 @@ def share_signing(conn: MavConnection, proto: Any) -> None:
     proto.signing = conn.mav.signing
 
 
+def component_protocol(conn: MavConnection, component_id: int) -> Any:
+    """A protocol object whose ``send`` writes to ``conn`` as another of our components.
+
+    Same system id and the same signing state (one key, one timestamp) as ``conn``; its own
+    sequence numbers, as MAVLink counts them per sending component.
+    """
+    proto = mavlink2_protocol(system_id=conn.source_system, component_id=component_id, file=conn)
+    share_signing(conn, proto)
+    return proto
+
+
 __all__ = [
     "DATAGRAM_SCHEMES",
     "NETWORK_SCHEMES",
     "MavConnection",
     "MavlinkUrl",
+    "component_protocol",
     "enable_signing",
     "frame_is_signed",
     "is_datagram_connection",

@@ -1,7 +1,7 @@
 """``log info``: what a flight log holds, in one pass over the file.
 
 Duration, channels with counts and rates, gaps (frames missing, link-loss periods), what the
-controller's steps did (steered / held / skipped / not-sent, where the log records it), commands
+controller's steps did (steered / held / skipped / not-sent / idle / slewed, where the log records it), commands
 and acks, the recorder's own drop counters, and the SITL metrics when present. Works on truncated
 files (partial results plus a note of what was lost).
 """

@@ -103,7 +103,8 @@ CONTROLLER_STEP_SCHEMA: dict[str, Any] = record_schema(
         "reported_yaw_deg": "attitude the gimbal reported; null before the first report",
         "command_msg_id": "MAVLink message id that carried the setpoint",
         "latency_ms": "per-stage latency",
-        "outcome": "steered / held (no model output) / skipped (bad frame) / not-sent",
+        "outcome": "steered / held (no model output) / skipped (bad frame) / not-sent / idle (tracking off) / "
+                   "slewed (turning to the point the ground station asked for)",
     },
 )
 """Generated from :class:`~uav_tracker.recording.StepRecord`: the keys are its field names."""

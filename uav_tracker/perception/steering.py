@@ -52,6 +52,7 @@ class DetectorSteering(SteeringMethod):
         self.last_detections: Detections = Detections.empty()
         self.last_tracks: tuple[Track, ...] = ()
         """The confirmed tracks the last :meth:`predict` steered to."""
+        self._image_wh: tuple[int, int] | None = None
 
     def predict(self, frame: Frame) -> Displacement:
         """Detect, track, and return the confirmed tracks' centroid as a normalised displacement."""
@@ -69,11 +70,26 @@ class DetectorSteering(SteeringMethod):
         centroid = box_centroid_px(np.asarray([t.box_xywh for t in tracks], np.float64).reshape(-1, 4))
         out = normalised_displacement(centroid, (w, h))
         t2 = time.perf_counter_ns()
-        self.last_detections, self.last_tracks = dets, tracks
+        self.last_detections, self.last_tracks, self._image_wh = dets, tracks, (w, h)
         self._latency = {"detect": (t1 - t0) / 1e6, "track": (t2 - tm) / 1e6}
         if self.motion is not None:
             self._latency["motion"] = (tm - t1) / 1e6
         return out
+
+    def last_group_box(self) -> tuple[float, float, float, float] | None:
+        """The bounding box of the confirmed tracks the last :meth:`predict` steered to, normalised (None: none)."""
+        if not self.last_tracks or self._image_wh is None:
+            return None
+        w, h = self._image_wh
+        boxes = np.asarray([t.box_xywh for t in self.last_tracks], np.float64).reshape(-1, 4)
+        left, top = boxes[:, 0].min(), boxes[:, 1].min()
+        right, bottom = (boxes[:, 0] + boxes[:, 2]).max(), (boxes[:, 1] + boxes[:, 3]).max()
+        return (
+            float(np.clip(left / w, 0.0, 1.0)),
+            float(np.clip(top / h, 0.0, 1.0)),
+            float(np.clip(right / w, 0.0, 1.0)),
+            float(np.clip(bottom / h, 0.0, 1.0)),
+        )
 
     def reset(self) -> None:
         """Forget every track."""
