@@ -6,6 +6,14 @@ speaking MAVLink to ``udpout:127.0.0.1:PORT``), connects a :class:`MavlinkGimbal
 scene ends. It returns the paper's three monitoring metrics, the frame count and the loop's
 frames per second. Every steering method starts from the same initial camera position.
 
+With ``gcs_start`` (``--gcs-start point|rectangle``) the SITL also plays the ground station
+(:class:`sitl.ground_station.SimulatedGroundStation`): the controller starts idle, holding no gimbal
+control, with its MAVLink camera component on the link; at the first frame the ground station sends
+MAV_CMD_CAMERA_TRACK_POINT / _RECTANGLE pointing at the ground-truth group of that frame
+(:func:`sitl.ground_station.track_command`) and waits for the ACK; the controller then slews there
+and steers (:class:`uav_tracker.tracking.controller.TrackingController`), so the metrics show what
+the switch-on did. ``none`` (the default) is the plain controller, tracking from the first frame.
+
 Frames the scene cannot produce (a corrupt image file) are skipped by the SITL and counted in
 ``bad_frames``; the metrics are over the other ``frames``. A SITL that stops early for any other
 reason, or does not finish, raises :class:`SimulationError`: partial metrics are never returned as a run.
@@ -23,14 +31,20 @@ from typing import Any
 import numpy as np
 
 from sitl.flavours import FLAVOUR_NAMES
+from sitl.ground_station import GCS_STARTS, SimulatedGroundStation, track_command
 from sitl.scene import Scene
 from uav_tracker.controller import Controller, ControllerConfig, ControllerStats
 from uav_tracker.errors import ConfigError, UavTrackerError
 from uav_tracker.geometry.camera import CameraConfig
+from uav_tracker.link import wire
+from uav_tracker.link.camera import MavlinkCamera
+from uav_tracker.link.camera_protocol import CameraComponentConfig
 from uav_tracker.link.mavlink import PROTOCOLS, MavlinkGimbalLink, MavlinkLinkConfig
 from uav_tracker.perception.methods import DETECTOR_METHODS, DetectorMethodConfig, detector_steering
 from uav_tracker.recording import Direction, Level, NullRecorder, Recorder, StepRecord, TruthRecord, records_nothing
 from uav_tracker.steering import OracleSteering, StaticSteering, SteeringMethod
+from uav_tracker.tracking.controller import TrackingController
+from uav_tracker.tracking.session import TrackingMode, TrackingSession
 
 log = logging.getLogger(__name__)
 
@@ -62,6 +76,9 @@ class ReplayConfig:
     """Generous: a loaded machine must not turn a lock-step replay into a link loss."""
     connect_timeout_s: float = 20.0
     finish_timeout_s: float = 20.0
+    gcs_start: str = "none"
+    """``point`` / ``rectangle``: start idle and let the simulated ground station switch tracking on at the
+    first frame, pointing at the group; ``none``: track from the first frame (no ground station)."""
 
     def __post_init__(self) -> None:
         if self.flavour not in FLAVOURS:
@@ -72,6 +89,8 @@ class ReplayConfig:
             raise ConfigError(f"protocol must be one of {PROTOCOLS}, got {self.protocol!r}")
         if self.frames is not None and self.frames < 1:
             raise ConfigError(f"frames must be >= 1, got {self.frames}")
+        if self.gcs_start not in GCS_STARTS:
+            raise ConfigError(f"gcs_start must be one of {GCS_STARTS}, got {self.gcs_start!r}")
 
     def controller_config(self) -> ControllerConfig:
         """The controller's config; frames are recorded by the SITL side (once per frame)."""
@@ -167,6 +186,7 @@ def run_replay(
     from sitl.vehicle import SitlConfig, SitlVehicle
 
     recorder = recorder or NullRecorder()
+    gcs_start = config.gcs_start != "none"
     port = free_udp_port()
     sitl_config = SitlConfig(
         mavlink_url=f"udpout:127.0.0.1:{port}",
@@ -184,6 +204,7 @@ def run_replay(
             url=f"udpin:127.0.0.1:{port}",
             protocol=config.protocol,  # type: ignore[arg-type]
             heartbeat_timeout_s=config.heartbeat_timeout_s,
+            control_on_connect=not gcs_start,
         ),
         recorder,
     )
@@ -201,8 +222,13 @@ def run_replay(
             "initial_yaw_deg": config.initial_yaw_deg,
             "fov_h_deg": config.camera.fov.h_deg,
             "fov_v_deg": config.camera.fov.v_deg,
+            "gcs_start": config.gcs_start,
         }
     )
+    session = TrackingSession(link, start=TrackingMode.IDLE, recorder=recorder) if gcs_start else None
+    camera = MavlinkCamera(link, session, CameraComponentConfig(), recorder) if session is not None else None
+    gcs = SimulatedGroundStation(f"udpout:127.0.0.1:{port}") if gcs_start else None
+    gcs_result: int | None = None
     link.open()  # bind our udpin socket before the SITL's first heartbeat
     try:
         sitl.start()
@@ -210,7 +236,16 @@ def run_replay(
         feed = sitl.lockstep_feed()
         feed.open()
         steering = steering_factory(sitl)
-        controller = Controller(feed, steering, link, config.controller_config(), recorder)
+        controller: Controller
+        if session is not None and camera is not None and gcs is not None:
+            camera.start()
+            gcs.start()
+            gcs_result = _switch_on(gcs, scene, sitl, config)
+            controller = TrackingController(
+                feed, steering, link, config.controller_config(), recorder, session=session
+            )
+        else:
+            controller = Controller(feed, steering, link, config.controller_config(), recorder)
         recorder.record_run_info({"control_law": controller.run_info()})
         t0 = time.perf_counter()
         stats = controller.run(on_step=on_step)
@@ -218,6 +253,10 @@ def run_replay(
         finished = sitl.wait_finished(config.finish_timeout_s)
         result = sitl.result()
     finally:
+        if gcs is not None:
+            gcs.close()
+        if camera is not None:
+            camera.close()
         link.disconnect()
         sitl.stop()
     done = f"{result.frames} of {sitl.frame_count} frames"
@@ -247,5 +286,31 @@ def run_replay(
         "not_sent": stats.not_sent,
         "source_dropped": feed.stats.frames_dropped,
         "lockstep_timeouts": sitl.lockstep_timeouts,
+        "gcs_start": config.gcs_start,
+        "gcs_result": gcs_result,
     }
+    if isinstance(controller, TrackingController):
+        out["slews"] = controller.tracking_stats.slews
+        out["slew_steps"] = controller.tracking_stats.slew_steps
     return out
+
+
+def _switch_on(gcs: SimulatedGroundStation, scene: Scene, sitl: Any, config: ReplayConfig) -> int:
+    """The simulated ground station sends the track command for frame 0's ground truth; its ACK result.
+
+    Frame 0 is rendered at the initial attitude: the group is where the truth of that window says.
+    SimulationError when the camera is never heard or the command is not ACCEPTED.
+    """
+    name = getattr(scene, "name", "scene")
+    found = gcs.wait_camera(config.connect_timeout_s)
+    if found is None:
+        raise SimulationError(
+            f"{name}: the simulated ground station heard no camera within {config.connect_timeout_s:g} s"
+        )
+    window = sitl.camera.window(config.initial_pitch_deg, config.initial_yaw_deg)
+    cmd = track_command(config.gcs_start, scene.targets(0), window)
+    result = gcs.command(found, cmd)
+    log.info("simulated ground station: %s -> camera %d/%d: result %s", cmd.description, *found, result)
+    if result != wire.MAV_RESULT_ACCEPTED:
+        raise SimulationError(f"{name}: the camera answered {result} to the ground station's {cmd.description}")
+    return result

@@ -93,7 +93,7 @@ def test_the_file_carries_the_schema_generated_from_the_dataclass(log_path: Path
     names = [f.name for f in dataclasses.fields(StepRecord)]
     schema = topics.CONTROLLER_STEP_SCHEMA
     assert list(schema["properties"]) == names
-    assert schema["properties"]["outcome"]["enum"] == ["steered", "held", "skipped", "not-sent"]
+    assert schema["properties"]["outcome"]["enum"] == ["steered", "held", "skipped", "not-sent", "idle", "slewed"]
     assert "smoothed_x" in schema["required"] and "outcome" not in schema["required"]
     with log_path.open("rb") as f:
         for sch, channel, _ in make_reader(f).iter_messages(topics=[topics.CONTROLLER_STEP]):
@@ -151,7 +151,7 @@ def test_gimbal_command_transform_only_for_angle_setpoints(log_path: Path) -> No
 def test_log_info_counts_step_outcomes(log_path: Path, capsys) -> None:
     assert main(["log", "info", str(log_path), "--json"]) == 0
     ctl = json.loads(capsys.readouterr().out)["controller"]
-    assert ctl["outcomes"] == {"steered": 2, "held": 1, "skipped": 1, "not-sent": 1}
+    assert ctl["outcomes"] == {"steered": 2, "held": 1, "skipped": 1, "not-sent": 1, "idle": 0, "slewed": 0}
     assert ctl["commands"] == 4  # an angle or a rate went out
     assert ctl["commanded_range_yaw_rate_deg_s"] == [30.0, 30.0]
     assert main(["log", "info", str(log_path)]) == 0

@@ -53,6 +53,17 @@ def test_steers_to_the_centroid_of_confirmed_tracks_only() -> None:
     assert (again.x, again.y) == (0.0, 0.0)  # reset forgot the tracks: birth starts over
 
 
+def test_reports_the_box_around_the_confirmed_tracks_normalised() -> None:
+    two = [[32.0, 24.0, 32.0, 48.0], [160.0, 120.0, 64.0, 48.0]]
+    s = DetectorSteering(ScriptedDetector([two]), SortConfig(min_hits=2), motion_compensation=False)
+    s.predict(_frame(0))
+    assert s.last_group_box() is None  # no confirmed track yet
+    s.predict(_frame(1))
+    assert s.last_group_box() == pytest.approx((0.1, 0.1, 0.7, 0.7), abs=1e-6)  # (32..224) / 320, (24..168) / 240
+    s.reset()
+    assert s.last_group_box() is None
+
+
 def test_holds_on_an_empty_view() -> None:
     s = DetectorSteering(ScriptedDetector([[]]), SortConfig(min_hits=1))
     for k in range(3):

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from sitl.ground_station import GCS_STARTS
 from uav_lab.cli._scene_args import add_scene_arguments, add_vehicle_arguments, scene_spec_from_args
 from uav_tracker.cli._log_args import open_log
 from uav_tracker.cli.run import add_controller_arguments, controller_config_from_args
@@ -17,6 +18,7 @@ EPILOG = """examples:
   uav-tracker replay ../shared/data/PETS2009/S2L2 --flavour px4 --gimbal realistic
   uav-tracker replay synthetic --method oracle --json       # ground-truth baseline, JSON for scripts
   uav-tracker replay synthetic --protocol legacy --log logs/replay.mcap
+  uav-tracker replay synthetic --initial-yaw 20 --gcs-start rectangle   # the ground station switches tracking on
 """
 
 
@@ -55,6 +57,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--yolo-dir", default=str(DEFAULT_YOLO_DIR),
                    help="tinyyolo: folder with yolov3-tiny.cfg + yolov3-tiny.weights (default: ../shared/models)")
     add_controller_arguments(p)
+    p.add_argument(
+        "--gcs-start",
+        choices=GCS_STARTS,
+        default="none",
+        help="none (default): track from the first frame; point / rectangle: the controller starts idle (no "
+        "gimbal control) and the SITL, playing the ground station, sends MAV_CMD_CAMERA_TRACK_POINT (the group's "
+        "centroid) / TRACK_RECTANGLE (its bounding box) from frame 0's ground truth to the controller's camera: "
+        "it turns there first, then steers (see `run --help`)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=main)
@@ -75,6 +86,7 @@ def main(args: argparse.Namespace) -> int:
         initial_yaw_deg=args.initial_yaw,
         camera=camera,
         controller=_controller_config(args, camera),
+        gcs_start=args.gcs_start,
     )
     from uav_tracker.perception.methods import DetectorMethodConfig
 
@@ -105,6 +117,9 @@ def main(args: argparse.Namespace) -> int:
     dist = result["avg_centroid_distance_px"]
     print(f"scene            {getattr(scene, 'name', args.scene if hasattr(args, 'scene') else '?')}")
     print(f"method           {result['method']} ({result['flavour']}, {result['gimbal']} gimbal, {result['protocol']})")
+    if result["gcs_start"] != "none":
+        print(f"started by       the ground station ({result['gcs_start']}): {result.get('slews', 0)} slew, "
+              f"{result.get('slew_steps', 0)} frames slewing")
     print(f"targets in FoV   {result['avg_targets_in_fov']:.2f}")
     print(f"monitoring time  {result['monitoring_time']:.1f} %")
     print(f"centroid dist.   {'n/a' if dist is None else f'{dist:.1f} px'}")

@@ -210,7 +210,7 @@ class StatusLine:
 
 def main(args: argparse.Namespace) -> int:
     from uav_tracker.link.camera import MavlinkCamera
-    from uav_tracker.link.camera_protocol import CameraConfig
+    from uav_tracker.link.camera_protocol import CameraComponentConfig
     from uav_tracker.link.mavlink import MavlinkGimbalLink, MavlinkLinkConfig
     from uav_tracker.sources import open_source
     from uav_tracker.tracking.controller import TrackingController
@@ -230,7 +230,7 @@ def main(args: argparse.Namespace) -> int:
         heartbeat_timeout_s=args.heartbeat_timeout,
         control_on_connect=args.start == "tracking",
     )
-    camera_config = CameraConfig(component_id=args.camera_id, status_rate_hz=args.tracking_status_rate)
+    camera_config = CameraComponentConfig(component_id=args.camera_id, status_rate_hz=args.tracking_status_rate)
     if camera_config.component_id == link_config.component_id:
         raise ConfigError(f"--camera-id {args.camera_id} is our --component-id too: pick another")
     steering = _steering(args)

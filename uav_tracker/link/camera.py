@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import math
 import queue
 import threading
 import time
@@ -32,7 +33,13 @@ from typing import Any
 
 from uav_tracker.errors import ConfigError
 from uav_tracker.link import wire
-from uav_tracker.link.camera_protocol import CameraCommand, CameraConfig, CameraProtocol, CameraReaction, CameraState
+from uav_tracker.link.camera_protocol import (
+    CameraCommand,
+    CameraComponentConfig,
+    CameraProtocol,
+    CameraReaction,
+    CameraState,
+)
 from uav_tracker.link.mavlink import MavlinkGimbalLink
 from uav_tracker.recording import Level, NullRecorder, Recorder
 from uav_tracker.tracking.session import TrackingMode, TrackingSession
@@ -45,6 +52,11 @@ QUEUE_SIZE = 64
 _CLOSE = object()
 
 
+def _same_params(a: tuple[float, ...], b: tuple[float, ...]) -> bool:
+    """Equal params, NaN (an unused param) equal to NaN."""
+    return all(x == y or (math.isnan(x) and math.isnan(y)) for x, y in zip(a, b, strict=True))
+
+
 class MavlinkCamera:
     """The camera component: ``start()`` -> ... -> ``close()`` (idempotent); see the module docstring."""
 
@@ -52,12 +64,12 @@ class MavlinkCamera:
         self,
         link: MavlinkGimbalLink,
         session: TrackingSession,
-        config: CameraConfig | None = None,
+        config: CameraComponentConfig | None = None,
         recorder: Recorder | None = None,
     ) -> None:
         self.link = link
         self.session = session
-        self.config = config or CameraConfig()
+        self.config = config or CameraComponentConfig()
         if self.config.component_id == link.config.component_id:
             raise ConfigError(
                 f"camera component id {self.config.component_id} is the gimbal link's own component id: pick another"
@@ -151,7 +163,8 @@ class MavlinkCamera:
             last is not None
             and cmd.confirmation > 0
             and now - last[2] < RETRY_WINDOW_S
-            and (cmd.command, cmd.source, cmd.params) == (last[0].command, last[0].source, last[0].params)
+            and (cmd.command, cmd.source) == (last[0].command, last[0].source)
+            and _same_params(cmd.params, last[0].params)
         ):
             self._send(self.protocol.ack(cmd, last[1]))  # a retry: its ACK got lost, the command was executed
             return

@@ -75,7 +75,7 @@ CAMERA_CAP_FLAGS = wire.CAMERA_CAP_FLAGS_HAS_TRACKING_POINT | wire.CAMERA_CAP_FL
 
 
 @dataclass(frozen=True, kw_only=True)
-class CameraConfig:
+class CameraComponentConfig:
     """Our camera component: its id on the bus, what it says about itself, how often it streams."""
 
     component_id: int = wire.MAV_COMP_ID_CAMERA
@@ -192,7 +192,7 @@ def _is_us(camera_id: float, component_id: int) -> bool:
 class CameraProtocol:
     """The camera's command handling and messages (see the module docstring). Not thread-safe: one caller."""
 
-    def __init__(self, config: CameraConfig, *, system_id: int, builder: Any | None = None) -> None:
+    def __init__(self, config: CameraComponentConfig, *, system_id: int, builder: Any | None = None) -> None:
         self.config = config
         self.system_id = system_id
         self.builder = builder or wire.mavlink2_protocol(system_id=system_id, component_id=config.component_id)
@@ -344,7 +344,7 @@ class CameraProtocol:
 __all__ = [
     "CAMERA_CAP_FLAGS",
     "CameraCommand",
-    "CameraConfig",
+    "CameraComponentConfig",
     "CameraProtocol",
     "CameraReaction",
     "CameraState",

@@ -73,7 +73,8 @@ class TrackingSession:
         self._switch = threading.Lock()  # one start/stop at a time (each may block on the link)
         self._mode = TrackingMode(start)
         self._pending: ModeChange | None = None
-        self._status = TrackingStatus(state=TrackingState.ACTIVE) if self._mode is TrackingMode.TRACKING else IDLE_STATUS
+        tracking = self._mode is TrackingMode.TRACKING
+        self._status = TrackingStatus(state=TrackingState.ACTIVE) if tracking else IDLE_STATUS
         self.starts = 0
         self.stops = 0
 

@@ -1,0 +1,144 @@
+"""The controller switched by a tracking session, against the in-memory fakes: idle, the slew, steering, stop."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from ctl_fakes import FakeGimbalLink, ListSource, ScriptedSteering, bgr_frame
+
+from uav_tracker.controller import ControllerConfig
+from uav_tracker.errors import ConfigError, ModelError, TrackRequestError
+from uav_tracker.geometry import FieldOfView, angles_to_displacement, displacement_to_angles_deg
+from uav_tracker.recording import NullRecorder, StepOutcome
+from uav_tracker.tracking.controller import SlewConfig, TrackingController
+from uav_tracker.tracking.session import TrackingMode, TrackingSession
+from uav_tracker.tracking.target import TrackingState, TrackTarget
+from uav_tracker.types import AngleCommand, Displacement, GimbalAttitude
+
+FOV = FieldOfView(h_deg=60.0, v_deg=40.0)
+
+
+class StepRecorder(NullRecorder):
+    def __init__(self) -> None:
+        self.steps = []
+        self.events = []
+        self.frames = 0
+
+    def record_step(self, t_ns, step):
+        self.steps.append(step)
+
+    def record_event(self, t_ns, level, message):
+        self.events.append((level, message))
+
+    def record_frame(self, t_ns, frame_index, image_bgr):
+        self.frames += 1
+
+
+def make(steering, *, start=TrackingMode.IDLE, link=None, slew=None, **cfg):
+    link = link or FakeGimbalLink()
+    link.connect()
+    rec = StepRecorder()
+    session = TrackingSession(link, start=start, recorder=rec)
+    ctl = TrackingController(ListSource([]), steering, link, ControllerConfig(fov=FOV, **cfg), rec, session=session,
+                             slew=slew)
+    return ctl, session, link, rec
+
+
+def test_idle_steps_read_and_record_frames_but_steer_and_send_nothing():
+    steering = ScriptedSteering([Displacement(0.5, 0.5)])
+    ctl, session, link, rec = make(steering)
+    for i in range(3):
+        out = ctl.step(bgr_frame(i))
+        assert out.outcome is StepOutcome.IDLE and out.commanded_yaw_deg is None
+    assert link.requested == [] and steering.calls == 0  # no inference, no setpoint
+    assert ctl.stats.frames == 3 and ctl.stats.setpoints_sent == 0 and ctl.stats.not_sent == 0
+    assert [s.outcome for s in rec.steps] == [StepOutcome.IDLE] * 3 and rec.frames == 3
+    assert ctl.phase == "idle" and session.status().state is TrackingState.IDLE
+    assert ctl._hold_command(link.attitude()) is None  # a video stall sends no hold while idle
+
+
+def test_track_rectangle_slews_with_eq1_then_steers_with_fresh_smoothing():
+    steering = ScriptedSteering([Displacement(0.1, 0.0)])
+    link = FakeGimbalLink(attitude=GimbalAttitude(pitch_deg=-2.0, yaw_deg=4.0))
+    ctl, session, link, rec = make(steering, link=link, wma_k=3)
+    ctl.step(bgr_frame(0))
+    target = TrackTarget.rectangle(0.6, 0.2, 0.9, 0.4)  # centre (0.75, 0.3) -> displacement (0.5, -0.4)
+    assert session.start(target, by="test") is None
+    slew = ctl.step(bgr_frame(1))
+    d_pitch, d_yaw = displacement_to_angles_deg(Displacement(0.5, -0.4), FOV)
+    assert slew.outcome is StepOutcome.SLEWED
+    assert (slew.commanded_pitch_deg, slew.commanded_yaw_deg) == pytest.approx((-2.0 + d_pitch, 4.0 + d_yaw))
+    assert (d_pitch, d_yaw) == pytest.approx((8.0, 15.0))
+    (sent,) = link.requested
+    assert isinstance(sent, AngleCommand) and (sent.pitch_deg, sent.yaw_deg) == pytest.approx((6.0, 19.0))
+    assert steering.calls == 0
+    assert ctl.phase == "slewing"
+    status = session.status()
+    assert status.state is TrackingState.ACTIVE and status.kind == "rectangle"
+    # the fake gimbal got there at once: the next frame steers, with the smoothing started afresh
+    steered = ctl.step(bgr_frame(2))
+    assert steered.outcome is StepOutcome.STEERED and steering.calls == 1
+    assert steered.smoothed_x == pytest.approx(0.1)  # WMA over this one output, not over anything before
+    assert steered.commanded_yaw_deg == pytest.approx(19.0 + 0.1 * 30.0)
+    assert ctl.phase == "tracking" and ctl.tracking_stats.slews == 1 and ctl.tracking_stats.slew_steps == 1
+    status = session.status()
+    assert status.point == pytest.approx((0.55, 0.5)) and status.rect is None  # the steering target, no group box
+    assert any("tracking started by test" in m for _, m in rec.events)
+
+
+def test_slew_points_back_at_the_requested_spot_while_turning():
+    link = FakeGimbalLink()
+    ctl, session, link, _ = make(ScriptedSteering([Displacement(0.0, 0.0)]), link=link)
+    session.start(TrackTarget.point(1.0, 0.5))
+    ctl.step(bgr_frame(0))
+    link.set_attitude(GimbalAttitude(pitch_deg=0.0, yaw_deg=15.0, time_boot_ms=50))  # half way to +30
+    ctl.step(bgr_frame(1))
+    point = session.status().point
+    assert point == pytest.approx((0.75, 0.5))  # the point is now half way to the centre
+    d = angles_to_displacement(*displacement_to_angles_deg(Displacement(0.3, -0.7), FOV), FOV)
+    assert (d.x, d.y) == pytest.approx((0.3, -0.7))  # the inverse of Eq. 1
+
+
+def test_a_slew_the_gimbal_does_not_follow_hands_over_after_the_timeout():
+    class Stuck(FakeGimbalLink):
+        def send(self, command):
+            att = self.attitude()
+            sent = super().send(command)
+            self.set_attitude(att)  # it never moves
+            return sent
+
+    ctl, session, _, rec = make(ScriptedSteering([Displacement(0.0, 0.0)]), link=Stuck(),
+                                   slew=SlewConfig(timeout_s=0.1))
+    session.start(TrackTarget.point(0.9, 0.5))
+    outcomes = [ctl.step(bgr_frame(i)).outcome for i in range(6)]  # frames 33 ms apart
+    assert outcomes[:4] == [StepOutcome.SLEWED] * 4 and outcomes[4:] == [StepOutcome.STEERED] * 2
+    assert ctl.tracking_stats.slews_timed_out == 1
+    assert any(level == "warning" and "not reached" in m for level, m in rec.events)
+
+
+def test_stop_goes_idle_and_a_model_hold_is_coasting():
+    steering = ScriptedSteering([Displacement(0.2, 0.0), ModelError("nan")])
+    ctl, session, link, _ = make(steering, start=TrackingMode.TRACKING, wma_k=1)
+    assert ctl.step(bgr_frame(0)).outcome is StepOutcome.STEERED
+    assert session.status().state is TrackingState.ACTIVE and session.status().kind is None
+    assert ctl.step(bgr_frame(1)).outcome is StepOutcome.HELD
+    assert session.status().state is TrackingState.COASTING
+    session.stop(by="test")
+    sent = len(link.requested)
+    assert ctl.step(bgr_frame(2)).outcome is StepOutcome.IDLE
+    assert len(link.requested) == sent and session.status().state is TrackingState.IDLE
+
+
+def test_track_targets_are_checked():
+    assert TrackTarget.point(0.25, 0.75).displacement() == Displacement(-0.5, 0.5)
+    assert math.isnan(TrackTarget.point(0.5, 0.5).radius)
+    for bad in ((1.2, 0.5), (0.5, -0.1), (math.nan, 0.5)):
+        with pytest.raises(TrackRequestError, match="point"):
+            TrackTarget.point(*bad)
+    with pytest.raises(TrackRequestError, match="radius"):
+        TrackTarget.point(0.5, 0.5, -1.0)
+    with pytest.raises(TrackRequestError, match="left of and above"):
+        TrackTarget.rectangle(0.5, 0.5, 0.4, 0.6)
+    with pytest.raises(ConfigError, match="timeout_s"):
+        SlewConfig(timeout_s=0)
