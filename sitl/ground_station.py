@@ -10,7 +10,8 @@ it with a raised ``confirmation`` when no ACK comes (the MAVLink command protoco
 (the visible targets' centroid; radius: half the larger side of their bounding box, over the view's
 width) or MAV_CMD_CAMERA_TRACK_RECTANGLE (their bounding box, clipped to the view) that points at
 the group, in the camera protocol's normalised image coordinates. When nobody is visible it points
-at everyone in the scene, clipped to the view's edge (the camera turns that way).
+at the centroid of everyone in the scene, clipped to the view's edge (the camera turns that way;
+the rectangle is then a small box there).
 """
 
 from __future__ import annotations
@@ -44,6 +45,8 @@ CMD_CAMERA_TRACK_POINT = 2004
 CMD_CAMERA_TRACK_RECTANGLE = 2005
 CMD_CAMERA_STOP_TRACKING = 2010
 _NAN = float("nan")
+_EDGE_BOX = 0.1
+"""Nobody in view: the rectangle is this wide and high (a fraction of the view) around the group's clipped centroid."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -60,7 +63,8 @@ def _clip01(v: float) -> float:
 
 
 def _span(a: float, b: float, least: float = 0.02) -> tuple[float, float]:
-    """``[a, b]`` at least ``least`` wide inside [0, 1]: a group beyond an edge becomes a thin band on it."""
+    """``[a, b]`` inside [0, 1] and at least ``least`` wide (shifted inwards at an edge)."""
+    a, b = _clip01(a), _clip01(b)
     if b - a >= least:
         return a, b
     c = min(max((a + b) / 2.0, least / 2.0), 1.0 - least / 2.0)
@@ -74,30 +78,35 @@ def track_command(kind: str, targets: Sequence[Target], window: Box) -> TrackCom
     """
     if kind not in ("point", "rectangle"):
         raise ConfigError(f"gcs start must be 'point' or 'rectangle', got {kind!r}")
-    group = [t for t in targets if is_visible(t.box, window)] or list(targets)
+    visible = [t for t in targets if is_visible(t.box, window)]
+    group = visible or list(targets)
     if not group:
         raise ConfigError("the ground station has no target to point at: the scene has none at this frame")
-    left = min(t.box.left for t in group)
-    top = min(t.box.top for t in group)
-    right = max(t.box.right for t in group)
-    bottom = max(t.box.bottom for t in group)
-    x0, x1 = (_clip01((v - window.left) / window.width) for v in (left, right))
-    y0, y1 = (_clip01((v - window.top) / window.height) for v in (top, bottom))
+    cx = sum(t.box.centre[0] for t in group) / len(group)
+    cy = sum(t.box.centre[1] for t in group) / len(group)
+    px, py = _clip01((cx - window.left) / window.width), _clip01((cy - window.top) / window.height)
+    left, top = min(t.box.left for t in group), min(t.box.top for t in group)
+    right, bottom = max(t.box.right for t in group), max(t.box.bottom for t in group)
     if kind == "rectangle":
+        if visible:
+            x0, x1 = (_clip01((v - window.left) / window.width) for v in (left, right))
+            y0, y1 = (_clip01((v - window.top) / window.height) for v in (top, bottom))
+        else:  # the group is outside the view: a small box on the edge towards its centroid
+            h = _EDGE_BOX / 2.0
+            bx, by = min(max(px, h), 1.0 - h), min(max(py, h), 1.0 - h)
+            x0, x1, y0, y1 = bx - h, bx + h, by - h, by + h
         (x0, x1), (y0, y1) = _span(x0, x1), _span(y0, y1)
         return TrackCommand(
             CMD_CAMERA_TRACK_RECTANGLE,
             (x0, y0, x1, y1, 0.0, _NAN, _NAN),
-            f"rectangle ({x0:.2f}, {y0:.2f})-({x1:.2f}, {y1:.2f}) around {len(group)} targets",
+            f"rectangle ({x0:.2f}, {y0:.2f})-({x1:.2f}, {y1:.2f}) around {len(group)} targets"
+            + ("" if visible else " (none in view)"),
         )
-    cx = sum(t.box.centre[0] for t in group) / len(group)
-    cy = sum(t.box.centre[1] for t in group) / len(group)
-    px, py = _clip01((cx - window.left) / window.width), _clip01((cy - window.top) / window.height)
     radius = _clip01(max(right - left, bottom - top) / 2.0 / window.width)
     return TrackCommand(
         CMD_CAMERA_TRACK_POINT,
         (px, py, radius, 0.0, _NAN, _NAN, _NAN),
-        f"point ({px:.2f}, {py:.2f}) at the centroid of {len(group)} targets",
+        f"point ({px:.2f}, {py:.2f}) at the centroid of {len(group)} targets" + ("" if visible else " (none in view)"),
     )
 
 

@@ -81,9 +81,10 @@ def test_track_command_points_at_the_visible_group_in_normalised_coordinates():
     point = track_command("point", targets, window)
     assert point.command == CMD_CAMERA_TRACK_POINT
     assert point.params[:3] == pytest.approx((0.5, 0.475, 0.25))  # centroid of the two centres; radius 50 / 200
-    # nobody in view: it points towards everyone, clipped to the edge (a thin band there)
+    # nobody in view: it points towards everyone's centroid, clipped to the edge (a small box there)
     far = track_command("rectangle", targets[2:], window)
-    assert far.params[2] == pytest.approx(1.0) and 0.97 < far.params[0] < 1.0
+    assert far.params[:4] == pytest.approx((0.9, 0.9, 1.0, 1.0)) and "none in view" in far.description
+    assert track_command("point", targets[2:], window).params[:2] == pytest.approx((1.0, 1.0))
     with pytest.raises(ConfigError, match="no target"):
         track_command("point", (), window)
     with pytest.raises(ConfigError, match="'circle'"):

@@ -67,6 +67,9 @@ def test_addressing(camera):
     assert camera.handle(cmd(512, 259, target=(2, 100)), STATE) is None  # another vehicle's
     assert camera.handle(cmd(512, 259, target=(0, 0)), STATE).result == ACCEPTED  # a broadcast we implement
     assert camera.handle(cmd(2000, target=(1, 0)), STATE) is None  # a broadcast we don't: silence, no UNSUPPORTED
+    assert camera.handle(cmd(512, 283, target=(0, 0)), STATE) is None  # PX4 asking every gimbal device
+    assert camera.handle(cmd(2010, 101, target=(1, 0)), STATE) is None  # for camera 101
+    assert camera.handle(cmd(2010, 0, target=(1, 0)), STATE).action == "stop"  # for all cameras
 
 
 def test_track_commands_become_actions_with_checked_targets(camera):

@@ -153,3 +153,32 @@ def test_datagrams_are_parsed_on_their_own_streams_keep_a_frame_split_across_rea
     (ack,) = parse_bytes(stream, frame[7:], datagram=False)
     assert ack.get_type() == "COMMAND_ACK"
     assert all(m.get_type() == "BAD_DATA" for m in parse_datagram(parser, b"\x01\x02garbage"))  # never raises
+
+
+def test_a_listening_udp_connection_sends_while_new_peers_are_heard():
+    # pymavlink's udpin write iterates the set of peers that recv() (the reader thread) adds to: with a
+    # ground station beside the autopilot, "Set changed size during iteration" killed the send.
+    import threading
+
+    conn = open_connection("udpin:127.0.0.1:0", system_id=1, component_id=191)
+    proto = mavlink2_protocol(system_id=1, component_id=191)
+    conn.clients.update(("127.0.0.1", 50000 + i) for i in range(40))
+    stop = threading.Event()
+
+    def peers_come_and_go():  # what recv() does for each sender, as fast as it can
+        i = 0
+        while not stop.is_set():
+            addr = ("127.0.0.1", 51000 + i % 500)
+            conn.clients.add(addr)
+            conn.clients.discard(addr)
+            i += 1
+
+    t = threading.Thread(target=peers_come_and_go, daemon=True)
+    t.start()
+    try:
+        for _ in range(300):
+            conn.mav.send(proto.heartbeat_encode(18, 8, 0, 0, 4))
+    finally:
+        stop.set()
+        t.join(timeout=5)
+        conn.close()

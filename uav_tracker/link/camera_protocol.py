@@ -10,8 +10,9 @@ with a MAVLink protocol object, as :mod:`uav_tracker.link.encoders` builds setpo
 The rules (common.xml; https://mavlink.io/en/services/camera.html, .../camera_tracking.html):
 
 * a command counts when addressed to our system (or 0) and our camera component; a broadcast
-  (target component 0) is answered only when we implement it -- never UNSUPPORTED, which would
-  answer for every other component;
+  (target component 0) is answered only when it is for us -- never UNSUPPORTED, nor DENIED for
+  naming another camera, which would answer for every other component (PX4 broadcasts
+  REQUEST_MESSAGE(GIMBAL_DEVICE_INFORMATION) every second until a gimbal device answers);
 * MAV_CMD_REQUEST_MESSAGE (512), p1 the message id: CAMERA_INFORMATION (259; capability flags
   HAS_TRACKING_POINT | HAS_TRACKING_RECTANGLE -- nothing else is true: no capture, no zoom, no
   stream), CAMERA_SETTINGS (260; video mode), CAMERA_CAPTURE_STATUS (262; idle),
@@ -55,15 +56,6 @@ _TRACK_COMMANDS = (
     wire.MAV_CMD_CAMERA_TRACK_POINT,
     wire.MAV_CMD_CAMERA_TRACK_RECTANGLE,
     wire.MAV_CMD_CAMERA_STOP_TRACKING,
-)
-_IMPLEMENTED = frozenset(
-    {
-        wire.MAV_CMD_REQUEST_MESSAGE,
-        wire.MAV_CMD_SET_MESSAGE_INTERVAL,
-        wire.MAV_CMD_GET_MESSAGE_INTERVAL,
-        *_LEGACY_REQUESTS,
-        *_TRACK_COMMANDS,
-    }
 )
 _STATUS_FLAGS = {
     TrackingState.IDLE: wire.CAMERA_TRACKING_STATUS_FLAGS_IDLE,
@@ -151,6 +143,8 @@ class CameraReaction:
     action: Action | None = None
     target: TrackTarget | None = None
     log: tuple[Level, str] | None = None
+    not_us: bool = False
+    """The command names another camera (its camera id param)."""
 
 
 class StatusStream:
@@ -209,8 +203,12 @@ class CameraProtocol:
         """The reaction to a command; None when it is not for us (another target, a broadcast we do not implement)."""
         if not self.addressed(cmd):
             return None
-        if cmd.target[1] == 0 and cmd.command not in _IMPLEMENTED:
-            return None
+        reaction = self._react(cmd, state)
+        if cmd.target[1] == 0 and (reaction.result == wire.MAV_RESULT_UNSUPPORTED or reaction.not_us):
+            return None  # a broadcast for some other component (PX4 asks everyone for 283 every second)
+        return reaction
+
+    def _react(self, cmd: CameraCommand, state: CameraState) -> CameraReaction:
         c, p = cmd.command, cmd.params
         if c == wire.MAV_CMD_REQUEST_MESSAGE:
             return self._request(p[0], state)
@@ -273,6 +271,7 @@ class CameraProtocol:
             return CameraReaction(
                 result=wire.MAV_RESULT_DENIED,
                 log=("warning", f"{name}: camera id {camera_id:g} is not this camera ({self.config.component_id})"),
+                not_us=True,
             )
         if c == wire.MAV_CMD_CAMERA_STOP_TRACKING:
             return CameraReaction(action="stop")

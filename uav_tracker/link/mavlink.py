@@ -305,15 +305,14 @@ class MavlinkGimbalLink(GimbalLink):
             self._engaged = False
             self._reclaim_due = None
             state, owner = self._state, self._control.owner
+            if state in (LinkState.READY, LinkState.NO_CONTROL):  # first: no setpoint after the release
+                self._set_state_locked(LinkState.IDLE, "info", "not commanding; releasing gimbal control")
         encoder = self._encoder
         if encoder is not None and encoder.needs_primary_control:
             if state is LinkState.READY or (state is LinkState.NO_CONTROL and owner == self.config.own_id):
                 self._control.release(self._manager, retries=min(self.config.retries, 1))
             elif state is LinkState.LOST:
                 self._control.release(self._manager, retries=0)
-        with self._cond:
-            if self._state in (LinkState.READY, LinkState.NO_CONTROL):
-                self._set_state_locked(LinkState.IDLE, "info", "not commanding; gimbal control released")
 
     def add_listener(self, listener: Callable[[Any], None]) -> None:
         """Call ``listener(msg)`` on the reader thread for every valid message received, from any sender.
