@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from uav_tracker.errors import ConfigError
 from uav_tracker.link.camera_protocol import (
@@ -131,3 +133,24 @@ def test_config_is_checked():
     for bad in ({"component_id": 0}, {"status_rate_hz": 0.0}, {"vendor_name": "x" * 40}):
         with pytest.raises(ConfigError):
             CameraComponentConfig(**bad)
+
+
+_ANY_FLOAT = st.floats(allow_nan=True, allow_infinity=True, width=32)
+_COMMANDS = st.sampled_from((510, 511, 512, 521, 522, 527, 2000, 2004, 2005, 2010, 2504, 0, 65535))
+
+
+@settings(max_examples=300, deadline=None)
+@given(command=_COMMANDS, params=st.tuples(*([_ANY_FLOAT] * 7)), target=st.sampled_from(((1, 100), (0, 0), (1, 0))))
+def test_any_command_gets_a_valid_answer_and_never_raises(command, params, target):
+    camera = CameraProtocol(CameraComponentConfig(), system_id=1)
+    r = camera.handle(cmd(command, *params, target=target), STATE)
+    if r is None:
+        assert target[1] == 0  # only a broadcast may go unanswered
+        return
+    if r.action is None:
+        assert r.result in (ACCEPTED, DENIED, UNSUPPORTED)
+    else:  # a start carries a checked target inside the image
+        assert r.result is None and (r.action == "stop" or (0.0 <= r.target.x <= 1.0 and 0.0 <= r.target.y <= 1.0))
+    for m in r.replies:
+        m.pack(camera.builder)  # every reply encodes
+    assert camera.stream.interval_s is None or camera.stream.interval_s > 0

@@ -167,3 +167,13 @@ def test_start_tracking_is_the_default_behaviour_and_streams_from_the_start(tmp_
         gcs.close()
         sitl.stop()
     assert rc == 0, proc.stderr.read().decode()[-2000:]
+
+
+def test_a_camera_id_that_is_our_own_component_id_is_a_one_line_error(tmp_path, capsys):
+    from uav_tracker.cli import main as cli_main
+
+    rc = cli_main(["run", "--connect", f"udpin:127.0.0.1:{free_port()}", "--video", str(_images(tmp_path / "i")),
+                   "--method", "static", "--camera-id", "191"])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert "--camera-id 191" in err and err.count("\n") == 1

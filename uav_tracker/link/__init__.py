@@ -6,7 +6,10 @@
   :mod:`~uav_tracker.link.config` (its config), :mod:`~uav_tracker.link.wire` (pymavlink, URLs,
   MAVLink 2, signing), :mod:`~uav_tracker.link.encoders` (one setpoint encoder per protocol),
   :mod:`~uav_tracker.link.commands` (COMMAND_LONG and acks), :mod:`~uav_tracker.link.discovery`
-  (autopilot, manager information, protocol choice), :mod:`~uav_tracker.link.control` (primary control).
+  (autopilot, manager information, protocol choice), :mod:`~uav_tracker.link.control` (primary control);
+* our MAVLink camera on the same connection, which a ground station switches tracking with:
+  :mod:`~uav_tracker.link.camera_protocol` (the camera protocol, pure) and
+  :mod:`~uav_tracker.link.camera` (its thread and wiring onto the link).
 """
 
 from uav_tracker.link.base import GimbalLink, LinkState

@@ -251,7 +251,7 @@ class CameraProtocol:
         return CameraReaction(result=wire.MAV_RESULT_ACCEPTED, log=("info", f"CAMERA_TRACKING_IMAGE_STATUS {what}"))
 
     def _get_interval(self, msg_id_f: float) -> CameraReaction:
-        if not math.isfinite(msg_id_f):
+        if not (math.isfinite(msg_id_f) and 0 <= msg_id_f <= 0xFFFF):  # MESSAGE_INTERVAL.message_id is a uint16
             return CameraReaction(result=wire.MAV_RESULT_DENIED)
         msg_id = int(msg_id_f)
         us = self.stream.interval_us if msg_id == wire.MSG_CAMERA_TRACKING_IMAGE_STATUS else 0
