@@ -37,7 +37,10 @@ log = logging.getLogger(__name__)
 METHODS = ("c3net", *DETECTOR_METHODS, "oracle", "static")
 FLAVOURS = FLAVOUR_NAMES
 GIMBALS = ("ideal", "realistic")
-JSON_KEYS = ("avg_targets_in_fov", "monitoring_time", "avg_centroid_distance_px", "frames", "fps", "bad_frames")
+JSON_KEYS = (
+    "avg_targets_in_fov", "monitoring_time", "avg_centroid_distance_px", "frames", "fps", "bad_frames",
+    "on_lost", "lost_episodes", "lost_s", "recovered", "recovery_active",
+)
 
 
 class SimulationError(UavTrackerError):
@@ -93,10 +96,11 @@ def steering_factory(
     """The factory for a ``--method`` name.
 
     ``c3net`` (the model), ``hog`` / ``tinyyolo`` (detector + SORT, :mod:`uav_tracker.perception`;
-    ``detectors`` says where the YOLO files are), ``oracle`` (ground truth), ``static``.
+    ``detectors`` says where the YOLO files are), ``oracle`` (ground truth, with presence 1/0 from
+    whether any target is visible), ``static``.
     """
     if method == "oracle":
-        return lambda sitl: OracleSteering(lambda k: sitl.truth(k).label)
+        return lambda sitl: OracleSteering.from_truth(sitl.truth)
     if method == "static":
         return lambda sitl: StaticSteering()
     if method == "c3net":
@@ -247,5 +251,10 @@ def run_replay(
         "not_sent": stats.not_sent,
         "source_dropped": feed.stats.frames_dropped,
         "lockstep_timeouts": sitl.lockstep_timeouts,
+        "on_lost": controller.config.recovery.on_lost,
+        "lost_episodes": stats.recovery.episodes,
+        "lost_s": stats.recovery.lost_s,
+        "recovered": stats.recovery.recovered,
+        "recovery_active": stats.recovery.presence_steps > 0,
     }
     return out

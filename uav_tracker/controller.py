@@ -5,7 +5,10 @@ One :meth:`Controller.step` per frame, in lock-step with the source:
 1. when the frame carries the autopilot's capture time (``sim_time_ms``, the SITL), wait for the
    gimbal attitude of that instant so the setpoint is relative to where the camera looked;
 2. steering gives a normalised displacement; NaN/ModelError -> *hold*; a bad frame -> skipped;
-3. the smoothing pipeline (WMA, gain, dead-band) shapes it;
+3. the lost-target recovery stage (:mod:`uav_tracker.recovery`) reads the raw output's presence: after
+   ``lost_after_s`` of frame time with nobody in view it points the gimbal itself (hold, home or scan);
+   when a target is seen again it hands back to steering and the smoothing starts afresh;
+   the smoothing pipeline (WMA, gain, dead-band) shapes the displacement (x/y only);
 4. the control law (:mod:`uav_tracker.control`, chosen once from the config) turns it into a
    command: setpoint = current attitude + the Eq. 1 delta, clamped to the manager's limits, sent as
    an angle (:class:`AngleLaw`) or as the rate that reaches it (:class:`RateLaw`);
@@ -40,9 +43,10 @@ import numpy as np
 
 from uav_tracker.control import CONTROL_MODES, AngleLaw, ControlLaw, ControlMode, RateLaw
 from uav_tracker.errors import ConfigError, FrameError, ModelError, SourceError
-from uav_tracker.geometry import FieldOfView
+from uav_tracker.geometry import FieldOfView, angles_to_displacement
 from uav_tracker.link.base import GimbalLink, LinkState
 from uav_tracker.recording import NullRecorder, Recorder, StepOutcome, StepRecord
+from uav_tracker.recovery import LostTargetRecovery, RecoveryConfig, RecoveryDecision, RecoveryStats
 from uav_tracker.smoothing import DeadBand, Gain, Pipeline, Stage, WeightedMovingAverage
 from uav_tracker.sources.base import FrameSource
 from uav_tracker.steering import SteeringMethod
@@ -73,6 +77,8 @@ class ControllerConfig:
     """Rate mode: dt for the first frame (later frames use the measured interval)."""
     error_log_interval_s: float = 2.0
     record_frames: bool = True
+    recovery: RecoveryConfig = field(default_factory=RecoveryConfig)
+    """What to do when the steering sees nobody (``--on-lost``, ``--lost-after``, ...)."""
 
     def __post_init__(self) -> None:
         if self.mode not in CONTROL_MODES:
@@ -125,6 +131,8 @@ class ControllerStats:
     stalled_s: float = 0.0
     """How long the current stall has lasted (0 while frames flow)."""
     started_ns: int = 0
+    recovery: RecoveryStats = field(default_factory=RecoveryStats)
+    """Lost-target episodes, recoveries and the time spent lost (the recovery stage's own counters)."""
     last_step: StepRecord | None = None
     last_state: LinkState | None = None
 
@@ -207,7 +215,8 @@ class Controller:
         self.recorder: Recorder = recorder or NullRecorder()
         self.pipeline = self.config.pipeline()
         self.law = self.config.control_law()
-        self.stats = ControllerStats()
+        self.recovery = LostTargetRecovery(self.config.recovery, steering.name)
+        self.stats = ControllerStats(recovery=self.recovery.stats)
         self._last_target: AngleCommand | None = None
         """The last angle setpoint the link sent (a rate sent over v2 leaves it unchanged)."""
         self._last_frame_s: float | None = None
@@ -271,10 +280,12 @@ class Controller:
         smoothed: Displacement | None = None
         command: Command | None
         if raw is not None:
+            decision = self._recover(raw, att, dt_s)
             smoothed = self.pipeline.apply(raw)
             t3 = time.perf_counter_ns()
             latency["wma"] = (t3 - t2) / 1e6
-            command = self._command_for(smoothed, att, dt_s)
+            override = self._toward(decision, att)  # lost: the recovery's slew, else the smoothed output
+            command = self._command_for(override if override is not None else smoothed, att, dt_s)
         else:
             t3 = time.perf_counter_ns()
             latency["wma"] = 0.0
@@ -310,6 +321,8 @@ class Controller:
             commanded_yaw_rate_deg_s=rates.yaw_rate_deg_s if rates is not None else None,
             command_msg_id=sent.msg_id if sent is not None else None,
             outcome=outcome,
+            presence=raw.presence if raw is not None else None,
+            recovery_state=self.recovery.state,
         )
         self.stats.last_step = record
         now_ns = time.monotonic_ns()
@@ -318,13 +331,38 @@ class Controller:
             self.recorder.record_frame(frame.t_ns, frame.index, frame.image)
         return record
 
+    def _recover(self, raw: Displacement, att: GimbalAttitude | None, dt_s: float) -> RecoveryDecision:
+        """Run the recovery stage on the raw output; report a state change; reset the smoothing on a resume."""
+        decision = self.recovery.update(raw.presence, self._pointing(att), self.link.limits(), dt_s)
+        if decision.resumed:
+            self.pipeline.reset()  # the new target is not averaged with what was seen before it was lost
+        if decision.event is not None:
+            log.info(decision.event)
+            self.recorder.record_event(time.monotonic_ns(), "info", decision.event)
+        return decision
+
+    def _pointing(self, att: GimbalAttitude | None) -> AngleCommand | None:
+        """Where the gimbal points: the reported attitude, else the last setpoint, else None."""
+        if att is not None:
+            return AngleCommand(pitch_deg=att.pitch_deg, yaw_deg=att.yaw_deg)
+        return self._last_target
+
+    def _toward(self, decision: RecoveryDecision, att: GimbalAttitude | None) -> Displacement | None:
+        """The displacement whose Eq. 1 motion reaches the recovery's target from where the gimbal points.
+
+        None when recovery does not steer this step (normal steering) or nothing is known yet.
+        """
+        base = self._pointing(att)
+        if decision.target is None or base is None:
+            return None
+        cfg = self.config
+        return angles_to_displacement(decision.target.pitch_deg - base.pitch_deg,
+                                      decision.target.yaw_deg - base.yaw_deg, cfg.fov, exact=cfg.exact_angles)
+
     def _command_for(self, d: Displacement, att: GimbalAttitude | None, dt_s: float) -> Command | None:
         """The control law's command from where the gimbal points (else the last setpoint), None if unknown."""
-        if att is not None:
-            base = AngleCommand(pitch_deg=att.pitch_deg, yaw_deg=att.yaw_deg)
-        elif self._last_target is not None:
-            base = self._last_target
-        else:
+        base = self._pointing(att)
+        if base is None:
             return None  # nothing known about where the gimbal points yet
         return self.law.command(d, base, self.link.limits(), dt_s)
 

@@ -26,6 +26,7 @@ from typing import Any, Literal, Protocol
 import numpy as np
 
 from uav_tracker.errors import LogError
+from uav_tracker.recovery import RecoveryState
 
 
 class StepOutcome(StrEnum):
@@ -66,6 +67,12 @@ class StepRecord:
     commanded_yaw_rate_deg_s: float | None = None
     command_msg_id: int | None = None
     outcome: StepOutcome = StepOutcome.STEERED
+    presence: float | None = None
+    """The steering method's probability that a target is in view (raw output); None when it cannot tell
+    or the step had no output."""
+    recovery_state: RecoveryState = RecoveryState.INACTIVE
+    """The lost-target recovery stage's state after this step (:mod:`uav_tracker.recovery`); logs from
+    before recovery existed read as ``inactive``."""
 
     def to_json(self) -> dict[str, Any]:
         """The ``/controller/step`` JSON object: one key per field, named as the field.
@@ -81,8 +88,9 @@ class StepRecord:
 
         ``null`` reads back as NaN for a float field and as None for an optional one. Logs written
         before the keys were the field names still read (:data:`STEP_JSON_ALIASES`); fields they
-        lack (the rate pair, the message id, the outcome) take the dataclass defaults. Unknown keys
-        are ignored. A missing required field or a value of the wrong type raises LogError.
+        lack (the rate pair, the message id, the outcome, the presence and recovery state) take the
+        dataclass defaults. Unknown keys are ignored. A missing required field or a value of the
+        wrong type raises LogError.
         """
         return _record_from_json(cls, obj, STEP_JSON_ALIASES)
 

@@ -10,9 +10,12 @@ from __future__ import annotations
 import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 from uav_tracker.types import Displacement, Frame
+
+if TYPE_CHECKING:
+    from uav_tracker.geometry.truth import ViewTruth
 
 
 class DisplacementModel(Protocol):
@@ -105,19 +108,32 @@ class C3NetSteering(SteeringMethod):
 
 
 class OracleSteering(SteeringMethod):
-    """Ground truth: the label of the true centroid of the frame (the SITL's ``truth(k).label``)."""
+    """Ground truth: the label of the true centroid of the frame (the SITL's ``truth(k).label``).
+
+    Built :meth:`from_truth`, its presence is 1.0 when any target is visible and 0.0 when none is.
+    """
 
     name = "oracle"
 
     def __init__(self, truth_fn: Callable[[int], Displacement]) -> None:
         self.truth_fn = truth_fn
 
+    @classmethod
+    def from_truth(cls, truth_fn: Callable[[int], ViewTruth]) -> OracleSteering:
+        """The oracle of a view-truth function (the SITL's ``truth``): label and presence of frame ``k``."""
+
+        def label(k: int) -> Displacement:
+            truth = truth_fn(k)
+            return Displacement(truth.label.x, truth.label.y, presence=1.0 if truth.count else 0.0)
+
+        return cls(label)
+
     def predict(self, frame: Frame) -> Displacement:
         return self.truth_fn(frame.index)
 
 
 class StaticSteering(SteeringMethod):
-    """A static camera: never moves."""
+    """A static camera: never moves (and cannot tell whether anyone is in view: presence None)."""
 
     name = "static"
 

@@ -8,14 +8,19 @@ from pathlib import Path
 from sitl.scene import Scene
 from uav_tracker.errors import DataError
 
+STRANDING = "synthetic-stranding"
+"""The scene name of the generator's lost-target scenario."""
+
 
 @dataclass(frozen=True, kw_only=True)
 class SceneSpec:
     """How the CLI names a scene.
 
-    ``source`` is a path (MOT folder, video file, PETS XML, VisDrone annotation file) or ``synthetic``.
+    ``source`` is a path (MOT folder, video file, PETS XML, VisDrone annotation file), ``synthetic``
+    (the procedural plaza) or ``synthetic-stranding`` (its lost-target scenario,
+    :mod:`sitl.scenes.synth.stranding`).
     ``gt`` is a MOT gt.txt for a video; ``images`` the image folder for XML / VisDrone annotations.
-    ``seed``/``frames`` configure the synthetic generator.
+    ``seed``/``frames`` configure the synthetic generator (default frames: 600; stranding: 1400).
     """
 
     source: str
@@ -32,9 +37,18 @@ def open_scene(spec: SceneSpec) -> Scene:
 
         cfg = SyntheticConfig(seed=spec.seed, frames=spec.frames or SyntheticConfig().frames)
         return SyntheticScene(cfg)
+    if spec.source == STRANDING:
+        from sitl.scenes.synth.stranding import STRANDING_FRAMES
+        from sitl.scenes.synthetic import SyntheticConfig, SyntheticScene
+
+        return SyntheticScene(
+            SyntheticConfig(seed=spec.seed, frames=spec.frames or STRANDING_FRAMES, scenario="stranding")
+        )
     path = Path(spec.source)
     if not path.exists():
-        raise DataError(f"{path}: no such file or folder (expected a MOT folder, a video, a PETS XML or 'synthetic')")
+        raise DataError(
+            f"{path}: no such file or folder (expected a MOT folder, a video, a PETS XML, 'synthetic' or '{STRANDING}')"
+        )
     if path.is_dir():
         from sitl.scenes.mot import MotScene
 

@@ -9,6 +9,8 @@ from sitl.scenes import SceneSpec
 
 SCENE_HELP = """SCENE is one of:
   synthetic                       the procedural plaza (--seed, --frames)
+  synthetic-stranding             its lost-target scenario: a group is followed out of the frame while
+                                  others stay in the middle (--seed, --frames; default 1400 = 200 s)
   DIR                             a MOT folder (img/ + gt.txt)
   VIDEO --gt gt.txt               a video file with MOT-format ground truth
   FILE.xml --images DIR           PETS2009 / CVML XML annotations + image folder

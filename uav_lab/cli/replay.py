@@ -17,6 +17,7 @@ EPILOG = """examples:
   uav-tracker replay ../shared/data/PETS2009/S2L2 --flavour px4 --gimbal realistic
   uav-tracker replay synthetic --method oracle --json       # ground-truth baseline, JSON for scripts
   uav-tracker replay synthetic --protocol legacy --log logs/replay.mcap
+  uav-tracker replay synthetic-stranding --method oracle --compare-on-lost   # hold vs home vs scan
 """
 
 
@@ -25,7 +26,8 @@ def _add_scene_arguments(p: argparse.ArgumentParser) -> None:
     # the scene group's --frames is also the replay length (synthetic: the scene is that long)
     for action in p._actions:
         if "--frames" in action.option_strings:
-            action.help = "replay at most N frames (default: the whole scene; synthetic: its length, 600)"
+            action.help = ("replay at most N frames (default: the whole scene; synthetic: its length, 600; "
+                           "synthetic-stranding: 1400)")
 
 
 DEFAULT_YOLO_DIR = Path(__file__).resolve().parents[2].parent / "shared" / "models" / "yolov3-tiny"
@@ -55,6 +57,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--yolo-dir", default=str(DEFAULT_YOLO_DIR),
                    help="tinyyolo: folder with yolov3-tiny.cfg + yolov3-tiny.weights (default: ../shared/models)")
     add_controller_arguments(p)
+    p.add_argument(
+        "--compare-on-lost",
+        action="store_true",
+        help="replay the scene once per --on-lost behaviour (hold, home, scan) and print the metrics side by "
+        "side: the effect of lost-target recovery (with --json: one object per behaviour)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=main)
@@ -83,6 +91,11 @@ def main(args: argparse.Namespace) -> int:
         args.method, model=args.model, backend=args.backend, threads=args.threads, detectors=detectors
     )
     scene = open_scene(scene_spec_from_args(args))
+    if args.compare_on_lost:
+        try:
+            return _compare_on_lost(args, scene, config, factory)
+        finally:
+            scene.close()
     recorder = open_log(args)
     total = scene.frame_count if args.frames is None else min(args.frames, scene.frame_count)
     bar = None
@@ -112,6 +125,48 @@ def main(args: argparse.Namespace) -> int:
     skipped = f" (+{bad} bad frame{'s' if bad != 1 else ''} skipped, see the log)" if bad else ""
     print(f"frames           {result['frames']}{skipped}")
     print(f"fps              {result['fps']:.1f}")
+    print(f"recovery         {_recovery_summary(result, config.controller_config().recovery.lost_after_s)}")
+    return 0
+
+
+def _recovery_summary(result: dict[str, Any], lost_after_s: float) -> str:
+    """One line: the on-lost behaviour and what it did (or why it never applied)."""
+    if not result["recovery_active"]:
+        return f"inactive ({result['method']} gives no presence: it never counts as lost)"
+    n = result["lost_episodes"]
+    return (f"{result['on_lost']} after {lost_after_s:g} s: lost {n} time{'s' if n != 1 else ''}, "
+            f"{result['lost_s']:.1f} s in recovery, {result['recovered']} recovered")
+
+
+def _compare_on_lost(args: argparse.Namespace, scene: Any, config: Any, factory: Any) -> int:
+    """Replay once per on-lost behaviour; print monitoring time etc. side by side."""
+    from dataclasses import replace
+
+    from uav_lab.replay import JSON_KEYS, run_replay
+    from uav_tracker.errors import ConfigError
+    from uav_tracker.recovery import ON_LOST
+
+    if args.log is not None:
+        raise ConfigError("--compare-on-lost replays the scene three times: record one behaviour with --log instead")
+    results = {}
+    for on_lost in ON_LOST:
+        ctl = config.controller_config()
+        cfg = replace(config, controller=replace(ctl, recovery=replace(ctl.recovery, on_lost=on_lost)))
+        results[on_lost] = run_replay(scene, cfg, factory)
+    if args.json:
+        print(json.dumps({k: {key: r[key] for key in JSON_KEYS} for k, r in results.items()}))
+        return 0
+    first = next(iter(results.values()))
+    print(f"scene            {getattr(scene, 'name', '?')}")
+    print(f"method           {first['method']} ({first['flavour']}, {first['gimbal']} gimbal, {first['protocol']})")
+    print(f"{'on-lost':<8} {'monitoring':>10} {'targets':>8} {'centroid':>9} {'lost':>5} {'in recovery':>11}")
+    for on_lost, r in results.items():
+        dist = r["avg_centroid_distance_px"]
+        print(f"{on_lost:<8} {r['monitoring_time']:>9.1f}% {r['avg_targets_in_fov']:>8.2f} "
+              f"{'n/a' if dist is None else f'{dist:.1f} px':>9} {r['lost_episodes']:>5} {r['lost_s']:>9.1f} s")
+    if not first["recovery_active"]:
+        print(f"({first['method']} gives no presence: recovery never applies, the rows are the same)")
+    print(f"frames           {first['frames']}")
     return 0
 
 

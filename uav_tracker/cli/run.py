@@ -12,6 +12,7 @@ from types import FrameType
 from typing import TYPE_CHECKING, Any
 
 from uav_tracker.cli._log_args import add_log_arguments, open_log
+from uav_tracker.cli._recovery_args import add_recovery_arguments, recovery_config_from_args
 from uav_tracker.control import CONTROL_MODES
 from uav_tracker.errors import ConfigError
 from uav_tracker.geometry import FieldOfView, vertical_fov_deg
@@ -45,6 +46,7 @@ def add_controller_arguments(p: argparse.ArgumentParser) -> None:
         default="auto",
         help="gimbal protocol: auto (v2, legacy fallback), v2 only, legacy DO_MOUNT_CONTROL",
     )
+    add_recovery_arguments(p)
     add_log_arguments(p)
 
 
@@ -60,6 +62,7 @@ def controller_config_from_args(args: argparse.Namespace, fov: FieldOfView) -> C
         gain=args.gain,
         dead_band=args.dead_band,
         wma_k=args.wma_k,
+        recovery=recovery_config_from_args(args),
     )
 
 
@@ -123,6 +126,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 class StatusLine:
     """The one-line status on stderr, a few times a second (and while the video is stalled: :meth:`stalled`).
 
+    ``target`` is the steering's presence (``-`` when it cannot tell) and the lost-target recovery state.
+
     ``skipped`` counts every frame that could not be used, the ones the source could not decode included.
     """
 
@@ -140,8 +145,10 @@ class StatusLine:
         lat = record.latency_ms.get("total", float("nan"))
         pitch, yaw = record.reported_pitch_deg, record.reported_yaw_deg
         att = f"pitch {pitch:+6.1f} yaw {yaw:+6.1f}" if pitch is not None and yaw is not None else "attitude ?"
+        presence = "  -" if record.presence is None else f"{record.presence:.2f}"
         line = (
             f"\r{stats.fps:6.1f} fps | {lat:6.2f} ms | {att} deg | link {self.link.state.value} | "
+            f"target {presence} {record.recovery_state.value} | "
             f"frames {stats.frames} skipped {stats.frames_skipped} holds {stats.holds}   "
         )
         self.stream.write(line)

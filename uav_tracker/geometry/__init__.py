@@ -11,9 +11,16 @@ This package imports nothing from the simulator: ``sitl`` depends on it, never t
 
 from uav_tracker.geometry.image import (
     FieldOfView,
+    angles_to_displacement,
     displacement_to_angles_deg,
     normalised_displacement,
     vertical_fov_deg,
 )
 
-__all__ = ["FieldOfView", "displacement_to_angles_deg", "normalised_displacement", "vertical_fov_deg"]
+__all__ = [
+    "FieldOfView",
+    "angles_to_displacement",
+    "displacement_to_angles_deg",
+    "normalised_displacement",
+    "vertical_fov_deg",
+]

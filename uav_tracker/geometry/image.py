@@ -70,3 +70,19 @@ def displacement_to_angles_deg(
         yaw = d.x * fov.h_deg / 2.0
         pitch = -d.y * fov.v_deg / 2.0
     return pitch, yaw
+
+
+def angles_to_displacement(
+    pitch_delta_deg: float, yaw_delta_deg: float, fov: FieldOfView, *, exact: bool = False
+) -> Displacement:
+    """Inverse of :func:`displacement_to_angles_deg`: the displacement whose Eq. 1 motion is these deltas.
+
+    Not clipped to [-1, 1]: a delta wider than half the field of view gives a component beyond 1.
+    """
+    if exact:
+        x = math.tan(math.radians(yaw_delta_deg)) / math.tan(math.radians(fov.h_deg) / 2.0)
+        y = -math.tan(math.radians(pitch_delta_deg)) / math.tan(math.radians(fov.v_deg) / 2.0)
+    else:
+        x = yaw_delta_deg / (fov.h_deg / 2.0)
+        y = -pitch_delta_deg / (fov.v_deg / 2.0)
+    return Displacement(x, y)

@@ -121,6 +121,8 @@ def summarize(path: str | Path) -> LogInfo:
     steps: list[StepRecord] = []
     outcomes: Counter[StepOutcome] = Counter()
     """Only over steps that recorded their outcome (older logs did not)."""
+    recovery: Counter[str] = Counter()
+    """Steps per lost-target recovery state, over steps that recorded one (older logs did not)."""
     truth_visible: list[int] = []
     events: list[tuple[int, int, str]] = []
     out_types: Counter[str] = Counter()
@@ -147,6 +149,8 @@ def summarize(path: str | Path) -> LogInfo:
             steps.append(step)
             if "outcome" in d:
                 outcomes[step.outcome] += 1
+            if "recovery_state" in d:
+                recovery[step.recovery_state.value] += 1
         elif topic == topics.SITL_TRUTH:
             truth_visible.append(len(TruthRecord.from_json(m.decode()).visible_ids))
         elif topic == topics.SITL_METRICS:
@@ -223,6 +227,8 @@ def summarize(path: str | Path) -> LogInfo:
                                                or s.commanded_pitch_rate_deg_s is not None)}
         if outcomes:
             ctl["outcomes"] = {o.value: outcomes[o] for o in StepOutcome}
+        if recovery:
+            ctl["recovery_states"] = dict(recovery.most_common())
         if totals:
             totals.sort()
             ctl["latency_total_ms"] = {"mean": round(statistics.fmean(totals), 3),
@@ -303,6 +309,8 @@ def format_info(info: LogInfo) -> str:
                      + (f", latency total mean {lat['mean']} ms p99 {lat['p99']} ms" if lat else ""))
         if c.get("outcomes"):
             lines.append("  steps: " + ", ".join(f"{k} {v}" for k, v in c["outcomes"].items()))
+        if c.get("recovery_states"):
+            lines.append("  recovery: " + ", ".join(f"{k} {v}" for k, v in c["recovery_states"].items()))
     link = info.link
     losses = link.get("loss_periods", [])
     lines.append(f"link: {link.get('heartbeats_in', 0)} heartbeats in, {len(losses)} loss periods")

@@ -1,14 +1,16 @@
-"""``log plot``: a PNG of one flight — commands vs attitude, C3Net raw vs WMA, latency, targets in FoV."""
+"""``log plot``: a PNG of one flight — commands vs attitude, raw vs WMA, presence + recovery, latency, targets."""
 
 from __future__ import annotations
 
 import logging
 from pathlib import Path
+from typing import Any
 
 from uav_tracker.errors import LogError
 from uav_tracker.log import topics
 from uav_tracker.log.reader import LogReader
 from uav_tracker.recording import StepRecord, TruthRecord
+from uav_tracker.recovery import RecoveryState
 
 logger = logging.getLogger(__name__)
 
@@ -29,7 +31,7 @@ def plot_log(path: str | Path, out: str | Path) -> Path:
     import matplotlib.pyplot as plt
 
     reader = LogReader(path)
-    data = reader.read_all([topics.CONTROLLER_STEP, topics.SITL_TRUTH])
+    data = reader.read_all([topics.CONTROLLER_STEP, topics.SITL_TRUTH, topics.RUN_INFO])
     steps = data.get(topics.CONTROLLER_STEP, [])
     truth = data.get(topics.SITL_TRUTH, [])
     if not steps and not truth:
@@ -38,7 +40,8 @@ def plot_log(path: str | Path, out: str | Path) -> Path:
     t0 = min(m.log_time_ns for m in steps + truth)
     tt = [(m.log_time_ns - t0) / 1e9 for m in truth]
     td = [TruthRecord.from_json(m.decode()) for m in truth]
-    panels = 4 if truth else 3
+    info = topics.merge_run_info([m.decode() for m in data.get(topics.RUN_INFO, [])])
+    panels = 5 if truth else 4
     fig, axes = plt.subplots(panels, 1, figsize=(13, 2.6 * panels + 0.6), sharex=True)
     title = Path(path).name + ("" if reader.complete else "  (incomplete log)")
     fig.suptitle(title)
@@ -73,7 +76,9 @@ def plot_log(path: str | Path, out: str | Path) -> Path:
         ax.legend(**LEGEND)
         ax.grid(alpha=0.3)
 
-        ax = axes[2]
+        _plot_recovery(axes[2], t, s, topics.find_value(info, "presence_threshold"))
+
+        ax = axes[3]
         stages = sorted({k for x in s for k in x.latency_ms})
         for stage in stages:
             ax.plot(t, [_num(x.latency_ms.get(stage)) for x in s], lw=1.0 if stage == "total" else 0.7,
@@ -85,11 +90,11 @@ def plot_log(path: str | Path, out: str | Path) -> Path:
             ax.text(0.5, 0.5, "no latency recorded", transform=ax.transAxes, ha="center")
         ax.grid(alpha=0.3)
     else:
-        for ax in axes[:3]:
+        for ax in axes[:4]:
             ax.text(0.5, 0.5, f"no {topics.CONTROLLER_STEP} in this log", transform=ax.transAxes, ha="center")
 
     if truth:
-        ax = axes[3]
+        ax = axes[4]
         ax.step(tt, [len(x.visible_ids) for x in td], where="post", color="tab:red", label="targets in FoV")
         ax.step(tt, [len(x.boxes) for x in td], where="post", color="grey", lw=0.7,
                 label="targets overlapping the window")
@@ -103,3 +108,26 @@ def plot_log(path: str | Path, out: str | Path) -> Path:
     fig.savefig(out, dpi=100)
     plt.close(fig)
     return out
+
+
+def _plot_recovery(ax: Any, t: list[float], steps: list[StepRecord], threshold: Any) -> None:
+    """Presence (left axis, with the run's threshold) and the recovery state over time (right axis)."""
+    presence = [_num(x.presence) for x in steps]
+    ax.plot(t, presence, color="tab:red", lw=1.0, label="presence")
+    if isinstance(threshold, int | float):
+        ax.axhline(float(threshold), color="tab:red", lw=0.6, ls=":", label=f"threshold {float(threshold):g}")
+    ax.set_ylim(-0.05, 1.05)
+    ax.set_ylabel("presence")
+    if all(p != p for p in presence):  # all NaN
+        ax.text(0.02, 0.5, "no presence (the method cannot tell)", transform=ax.transAxes, fontsize=8,
+                color="tab:red")
+    states = list(RecoveryState)
+    right = ax.twinx()
+    right.step(t, [states.index(x.recovery_state) for x in steps], where="post", color="black", lw=1.0,
+               label="recovery state")
+    right.set_yticks(range(len(states)), [st.value for st in states], fontsize=7)
+    right.set_ylim(-0.5, len(states) - 0.5)
+    lines = ax.get_legend_handles_labels()
+    more = right.get_legend_handles_labels()
+    ax.legend(lines[0] + more[0], lines[1] + more[1], **{**LEGEND, "bbox_to_anchor": (1.075, 1.0)})
+    ax.grid(alpha=0.3)

@@ -89,7 +89,8 @@ CONTROLLER_STEP_SCHEMA: dict[str, Any] = record_schema(
     StepRecord,
     title="uav_tracker.ControllerStep",
     description="One control-loop pass: steering raw output, smoothed (WMA) output, commanded and reported "
-                "gimbal angles, the commanded rates, the MAVLink message id and what the step did.",
+                "gimbal angles, the commanded rates, the MAVLink message id, what the step did, the "
+                "presence and the lost-target recovery state.",
     descriptions={
         "raw_x": "steering (C3Net) output, normalised, right positive; null when the step had none",
         "raw_y": "steering (C3Net) output, normalised, down positive; null when the step had none",
@@ -104,6 +105,10 @@ CONTROLLER_STEP_SCHEMA: dict[str, Any] = record_schema(
         "command_msg_id": "MAVLink message id that carried the setpoint",
         "latency_ms": "per-stage latency",
         "outcome": "steered / held (no model output) / skipped (bad frame) / not-sent",
+        "presence": "steering probability that a target is in view (raw output); null when the method "
+                    "cannot tell or the step had none",
+        "recovery_state": "lost-target recovery: tracking / inactive (no presence) / missing / holding / "
+                          "homing / home / scanning",
     },
 )
 """Generated from :class:`~uav_tracker.recording.StepRecord`: the keys are its field names."""

@@ -4,8 +4,10 @@
 feeds its boxes to a :class:`uav_tracker.perception.sort.SortTracker` and steers towards the
 centroid of the *confirmed* tracks' box centres, normalised exactly like the ground-truth label
 (:func:`uav_tracker.geometry.normalised_displacement`). With no confirmed track in view it returns
-``(0, 0)``: the camera holds, as C3Net does on an empty view. The controller then applies the same
-WMA, Eq. 1 and MAVLink path as for C3Net, so rows of the evaluation differ only in perception.
+``(0, 0)``: the camera holds, as C3Net does on an empty view; its presence is 1.0 with confirmed
+tracks in view and 0.0 without, so the controller's lost-target recovery applies to it as to any
+method. The controller then applies the same WMA, Eq. 1 and MAVLink path as for C3Net, so rows of
+the evaluation differ only in perception.
 """
 
 from __future__ import annotations
@@ -54,7 +56,7 @@ class DetectorSteering(SteeringMethod):
         """The confirmed tracks the last :meth:`predict` steered to."""
 
     def predict(self, frame: Frame) -> Displacement:
-        """Detect, track, and return the confirmed tracks' centroid as a normalised displacement."""
+        """Detect, track, and return the confirmed tracks' centroid as a normalised displacement (with presence)."""
         image = check_image(frame.image)
         h, w = image.shape[:2]
         t0 = time.perf_counter_ns()
@@ -67,7 +69,8 @@ class DetectorSteering(SteeringMethod):
             t for t in self.tracker.confirmed() if 0.0 <= t.centre[0] < w and 0.0 <= t.centre[1] < h
         )
         centroid = box_centroid_px(np.asarray([t.box_xywh for t in tracks], np.float64).reshape(-1, 4))
-        out = normalised_displacement(centroid, (w, h))
+        d = normalised_displacement(centroid, (w, h))
+        out = Displacement(d.x, d.y, presence=1.0 if tracks else 0.0)
         t2 = time.perf_counter_ns()
         self.last_detections, self.last_tracks = dets, tracks
         self._latency = {"detect": (t1 - t0) / 1e6, "track": (t2 - tm) / 1e6}

@@ -4,8 +4,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 from uav_tracker.errors import ConfigError
+
+SCENARIOS = ("plaza", "stranding")
+"""The synthetic scenarios (:attr:`SyntheticConfig.scenario`)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -29,8 +33,11 @@ class SyntheticConfig:
     group_fraction: float = 0.35
     sensor_noise: bool = True
     cache_frames: int = 64
+    scenario: Literal["plaza", "stranding"] = "plaza"
 
     def __post_init__(self) -> None:
+        if self.scenario not in SCENARIOS:
+            raise ConfigError(f"synthetic scenario must be one of {SCENARIOS}, got {self.scenario!r}")
         if self.frames < 1:
             raise ConfigError(f"synthetic scene frames={self.frames} must be >= 1")
         w, h = self.size

@@ -16,6 +16,7 @@ from sitl.scenes.synth.background import Background, render_background
 from sitl.scenes.synth.config import SyntheticConfig
 from sitl.scenes.synth.crowd import Agent, Crowd, make_agents
 from sitl.scenes.synth.layout import Layout, make_layout
+from sitl.scenes.synth.stranding import make_stranding_agents
 
 MIN_INSIDE_FRACTION = 0.25
 """A person is annotated when at least this share of its box is inside the frame ..."""
@@ -45,14 +46,17 @@ class SyntheticScene(Scene):
     def __init__(self, config: SyntheticConfig | None = None) -> None:
         self.config = config or SyntheticConfig()
         cfg = self.config
-        self.name = f"synthetic-{cfg.seed}"
+        self.name = f"synthetic-{cfg.seed}" if cfg.scenario == "plaza" else f"synthetic-{cfg.scenario}-{cfg.seed}"
         ss = np.random.SeedSequence([cfg.seed, 0x5CE7E])
         r_layout, r_bg, r_crowd, r_noise = (np.random.default_rng(s) for s in ss.spawn(4))
         self.layout: Layout = make_layout(r_layout, cfg.size)
         self.background: Background = render_background(self.layout, r_bg)
-        self.agents: list[Agent] = make_agents(
-            r_crowd, self.layout, cfg.frames, cfg.fps, cfg.mean_people, cfg.quiet_fraction, cfg.group_fraction
-        )
+        if cfg.scenario == "stranding":
+            self.agents: list[Agent] = make_stranding_agents(r_crowd, self.layout, cfg.frames, cfg.fps)
+        else:
+            self.agents = make_agents(
+                r_crowd, self.layout, cfg.frames, cfg.fps, cfg.mean_people, cfg.quiet_fraction, cfg.group_fraction
+            )
         self._crowd = Crowd(self.agents)
         self._heights = np.array([a.look.height_m for a in self.agents], float)
         self._templates = person.TemplateCache()
