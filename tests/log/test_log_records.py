@@ -27,19 +27,21 @@ from uav_tracker.log import topics
 from uav_tracker.log.reader import LogReader
 from uav_tracker.log.recorder import McapRecorder, RecorderConfig
 from uav_tracker.recording import StepOutcome, StepRecord, TruthRecord
+from uav_tracker.recovery import RecoveryState
 
 NAN = float("nan")
 
 # One of each kind of step the controller records.
 STEPS = [
     StepRecord(0, 0.1, -0.2, 0.05, -0.1, 1.5, -2.5, 1.0, -2.0, {"infer": 4.0, "total": 5.0},
-               command_msg_id=287, outcome=StepOutcome.STEERED),
+               command_msg_id=287, outcome=StepOutcome.STEERED, presence=0.93, recovery_state=RecoveryState.TRACKING),
     StepRecord(1, 0.3, 0.2, 0.15, 0.1, None, None, 1.2, -1.8, {"infer": 4.5, "total": 5.5},
-               commanded_pitch_rate_deg_s=-12.5, commanded_yaw_rate_deg_s=30.0, command_msg_id=287),
+               commanded_pitch_rate_deg_s=-12.5, commanded_yaw_rate_deg_s=30.0, command_msg_id=287,
+               presence=0.2, recovery_state=RecoveryState.HOMING),
     StepRecord(2, NAN, NAN, NAN, NAN, 1.5, -2.5, 1.3, -1.7, {"infer": 3.0, "wma": 0.0, "total": 3.5},
-               command_msg_id=287, outcome=StepOutcome.HELD),
+               command_msg_id=287, outcome=StepOutcome.HELD, recovery_state=RecoveryState.HOMING),
     StepRecord(3, NAN, NAN, NAN, NAN, 1.5, -2.5, 1.4, -1.6, {"total": 0.2}, command_msg_id=282,
-               outcome=StepOutcome.SKIPPED),
+               outcome=StepOutcome.SKIPPED, recovery_state=RecoveryState.SCANNING),
     StepRecord(4, 0.2, 0.1, 0.2, 0.1, None, None, None, None, {"infer": NAN, "total": 4.0},
                outcome=StepOutcome.NOT_SENT),
 ]
@@ -87,6 +89,8 @@ def test_steps_read_back_equal_what_was_recorded(log_path: Path) -> None:
     raw = msgs[2].decode()
     assert raw["raw_x"] is None and raw["smoothed_y"] is None and raw["outcome"] == "held"
     assert msgs[1].decode()["commanded_pitch_deg"] is None and msgs[1].decode()["commanded_yaw_rate_deg_s"] == 30.0
+    assert msgs[1].decode()["presence"] == 0.2 and msgs[1].decode()["recovery_state"] == "homing"
+    assert raw["presence"] is None and msgs[4].decode()["recovery_state"] == "inactive"
 
 
 def test_the_file_carries_the_schema_generated_from_the_dataclass(log_path: Path) -> None:
@@ -94,6 +98,9 @@ def test_the_file_carries_the_schema_generated_from_the_dataclass(log_path: Path
     schema = topics.CONTROLLER_STEP_SCHEMA
     assert list(schema["properties"]) == names
     assert schema["properties"]["outcome"]["enum"] == ["steered", "held", "skipped", "not-sent"]
+    assert schema["properties"]["recovery_state"]["enum"] == [
+        "tracking", "inactive", "missing", "holding", "homing", "home", "scanning"]
+    assert schema["properties"]["presence"]["type"] == ["number", "null"]
     assert "smoothed_x" in schema["required"] and "outcome" not in schema["required"]
     with log_path.open("rb") as f:
         for sch, channel, _ in make_reader(f).iter_messages(topics=[topics.CONTROLLER_STEP]):
@@ -152,10 +159,13 @@ def test_log_info_counts_step_outcomes(log_path: Path, capsys) -> None:
     assert main(["log", "info", str(log_path), "--json"]) == 0
     ctl = json.loads(capsys.readouterr().out)["controller"]
     assert ctl["outcomes"] == {"steered": 2, "held": 1, "skipped": 1, "not-sent": 1}
+    assert ctl["recovery_states"] == {"homing": 2, "tracking": 1, "scanning": 1, "inactive": 1}
     assert ctl["commands"] == 4  # an angle or a rate went out
     assert ctl["commanded_range_yaw_rate_deg_s"] == [30.0, 30.0]
     assert main(["log", "info", str(log_path)]) == 0
-    assert "steered 2, held 1, skipped 1, not-sent 1" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "steered 2, held 1, skipped 1, not-sent 1" in out
+    assert "recovery: homing 2, tracking 1, scanning 1, inactive 1" in out
 
 
 def test_held_steps_draw_no_arrow_and_export(log_path: Path, tmp_path: Path, capsys) -> None:
@@ -170,6 +180,25 @@ def test_held_steps_draw_no_arrow_and_export(log_path: Path, tmp_path: Path, cap
     assert [r["outcome"] for r in rows] == ["steered", "steered", "held", "skipped", "not-sent"]
     assert rows[1]["commanded_pitch_rate_deg_s"] == "-12.5" and rows[1]["commanded_pitch_deg"] == ""
     assert main(["log", "plot", str(log_path), "--out", str(tmp_path / "p.png")]) == 0
+
+
+def test_log_plot_shows_presence_and_the_recovery_state_over_time(log_path: Path) -> None:
+    import matplotlib.pyplot as plt
+
+    from uav_tracker.log.plot import log_figure
+
+    fig = log_figure(log_path)
+    try:
+        (ax,) = [a for a in fig.axes if a.get_ylabel() == "presence"]
+        (line,) = [ln for ln in ax.get_lines() if ln.get_label() == "presence"]
+        y = list(line.get_ydata())
+        assert y[:2] == [0.93, 0.2] and all(math.isnan(v) for v in y[2:])  # None: a gap
+        names = [st.value for st in RecoveryState]
+        (states,) = [a for a in fig.axes if [t.get_text() for t in a.get_yticklabels()] == names]
+        drawn = [names[int(v)] for v in states.get_lines()[0].get_ydata()]
+        assert drawn == [s.recovery_state.value for s in STEPS]
+    finally:
+        plt.close(fig)
 
 
 # ---------------------------------------------------------------- logs recorded before the keys were the field names
@@ -208,11 +237,12 @@ def test_old_logs_with_wma_keys_still_read(tmp_path: Path, capsys) -> None:
     assert math.isnan(steps[5].smoothed_y) and math.isnan(steps[5].raw_x)
     assert steps[3].smoothed_y == old[3]["wma_y"] and steps[3].command_msg_id is None
     assert steps[3].commanded_pitch_rate_deg_s is None and steps[3].outcome is StepOutcome.STEERED
+    assert steps[3].presence is None and steps[3].recovery_state is RecoveryState.INACTIVE  # before recovery
     # The tools read them too; log info does not invent outcomes the log never recorded.
     assert main(["log", "info", str(path), "--json"]) == 0
     info = json.loads(capsys.readouterr().out)
     assert info["frames"]["steps"] == 12 and info["controller"]["commands"] == 12
-    assert "outcomes" not in info["controller"]
+    assert "outcomes" not in info["controller"] and "recovery_states" not in info["controller"]
     assert main(["log", "export", str(path), "--csv", str(tmp_path / "csv")]) == 0
     rows = list(csv.DictReader((tmp_path / "csv" / "controller_step.csv").open()))
     assert "wma_x" not in rows[0] and float(rows[4]["smoothed_x"]) == pytest.approx(old[4]["wma_x"])

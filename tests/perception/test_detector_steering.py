@@ -43,7 +43,9 @@ def test_steers_to_the_centroid_of_confirmed_tracks_only() -> None:
     assert isinstance(s, SteeringMethod)
     first = s.predict(_frame(0))
     assert (first.x, first.y) == (0.0, 0.0)  # tentative tracks do not steer: hold
+    assert first.presence == 0.0  # and do not count as a target in view (the controller's recovery)
     out = s.predict(_frame(1))
+    assert out.presence == 1.0
     want = normalised_displacement((240.0, 100.0), (320, 240))  # mean of the box centres (210,120), (270,80)
     assert out.x == pytest.approx(want.x, abs=1e-6) and out.y == pytest.approx(want.y, abs=1e-6)
     assert len(s.last_tracks) == 2
@@ -57,7 +59,7 @@ def test_holds_on_an_empty_view() -> None:
     s = DetectorSteering(ScriptedDetector([[]]), SortConfig(min_hits=1))
     for k in range(3):
         d = s.predict(_frame(k))
-        assert (d.x, d.y) == (0.0, 0.0)
+        assert (d.x, d.y, d.presence) == (0.0, 0.0, 0.0)
     assert {"detect", "motion", "track"} <= set(s.last_latency_ms)
     info = s.run_info()
     assert info["method"] == "scripted" and info["tracker"]["min_hits"] == 1

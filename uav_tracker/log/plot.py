@@ -25,6 +25,21 @@ def _num(v: float | None) -> float:
 
 def plot_log(path: str | Path, out: str | Path) -> Path:
     """Write the plot of ``path`` to ``out`` (PNG). Raise LogError if there is nothing to plot."""
+    import matplotlib.pyplot as plt
+
+    fig = log_figure(path)
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return out
+
+
+def log_figure(path: str | Path) -> Any:
+    """The matplotlib figure that :func:`plot_log` writes; LogError if there is nothing to plot.
+
+    Panels top to bottom: gimbal angles, displacement, presence + recovery state, latency, targets.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -103,11 +118,7 @@ def plot_log(path: str | Path, out: str | Path) -> Path:
         ax.grid(alpha=0.3)
     axes[-1].set_xlabel("time [s]")
     fig.tight_layout()
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=100)
-    plt.close(fig)
-    return out
+    return fig
 
 
 def _plot_recovery(ax: Any, t: list[float], steps: list[StepRecord], threshold: Any) -> None:
