@@ -14,9 +14,10 @@ def add_recovery_arguments(p: argparse.ArgumentParser) -> None:
     """``--on-lost``, ``--lost-after``, ``--presence-threshold``, ``--home``, ``--slew-rate``."""
     g = p.add_argument_group(
         "lost-target recovery",
-        "what the gimbal does when the steering method sees nobody (its presence output below the "
-        "threshold; the oracle: no target visible; hog/tinyyolo: no confirmed track). A method without a "
-        "presence output (a two-output C3Net, static) never counts as lost.",
+        "what the gimbal does when the steering method sees nobody: its presence output\n"
+        "below the threshold (the oracle: no target visible; hog/tinyyolo: no confirmed\n"
+        "track). A method without a presence output (a two-output C3Net, static) never\n"
+        "counts as lost.",
     )
     g.add_argument(
         "--on-lost",
