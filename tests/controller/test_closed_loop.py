@@ -130,9 +130,15 @@ def test_replay_json_via_the_cli(capsys):
         "frames",
         "fps",
         "bad_frames",
+        "on_lost",
+        "lost_episodes",
+        "lost_s",
+        "recovered",
+        "recovery_active",
     ]
     assert out["frames"] == 20 and out["fps"] > 0 and 0 <= out["monitoring_time"] <= 100
     assert out["bad_frames"] == 0
+    assert out["on_lost"] == "home" and out["recovery_active"] is True  # the oracle knows when nobody is in view
 
 
 def _shipped_model():

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import itertools
 
 import numpy as np
 import pytest
@@ -69,7 +70,7 @@ def test_home_slews_back_at_the_capped_rate_after_lost_after_seconds_then_resume
     # 1.0 s of frame time at 10 frames/s: missing on frames 5..14, steering as usual (it follows the 0.05)
     assert st[5:15] == [S.MISSING] * 10 and st[15] is S.HOMING
     yaws = [r.commanded_yaw_deg for r in records]
-    assert all(b > a for a, b in zip(yaws[4:14], yaws[5:15]))
+    assert all(b > a for a, b in itertools.pairwise(yaws[4:15]))
     # homing: 20 deg/s * 0.1 s = 2 deg per frame towards the start (0, 0), then home, staying there
     lost_yaw = records[14].commanded_yaw_deg
     home_at = st.index(S.HOME)
@@ -92,7 +93,7 @@ def test_home_slews_back_at_the_capped_rate_after_lost_after_seconds_then_resume
 
 
 def test_hold_stays_where_the_target_was_lost_whatever_the_network_outputs():
-    records, ctl, link = run([SEEN] * 5 + [EMPTY] * 30, 35, on_lost="hold", lost_after_s=0.5)
+    records, ctl, _ = run([SEEN] * 5 + [EMPTY] * 30, 35, on_lost="hold", lost_after_s=0.5)
     st = states(records)
     assert st[10] is S.HOLDING and set(st[10:]) == {S.HOLDING}
     held = records[9].commanded_yaw_deg
