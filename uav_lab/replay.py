@@ -52,21 +52,20 @@ from uav_tracker.recording import Direction, Level, NullRecorder, Recorder, Step
 from uav_tracker.steering import OracleSteering, StaticSteering, SteeringMethod
 from uav_tracker.tracking.controller import TrackingController
 from uav_tracker.tracking.session import TrackingMode, TrackingSession
+from uav_tracker.types import Displacement
 
 log = logging.getLogger(__name__)
 
 METHODS = ("c3net", *DETECTOR_METHODS, "oracle", "static")
 FLAVOURS = FLAVOUR_NAMES
 GIMBALS = ("ideal", "realistic")
-JSON_KEYS = ("avg_targets_in_fov", "monitoring_time", "avg_centroid_distance_px", "frames", "fps", "bad_frames")
+JSON_KEYS = (
+    "avg_targets_in_fov", "monitoring_time", "avg_centroid_distance_px", "frames", "fps", "bad_frames",
+    "on_lost", "lost_episodes", "lost_s", "recovered", "recovery_active",
+)
 SINGLE_TARGET_JSON_KEYS = (
-    "annotation",
-    "target_in_fov_pct",
-    "target_distance_px",
-    "annotated_frames",
-    "frames",
-    "fps",
-    "bad_frames",
+    "annotation", "target_in_fov_pct", "target_distance_px", "annotated_frames", "frames", "fps", "bad_frames",
+    "on_lost", "lost_episodes", "lost_s", "recovered", "recovery_active",
 )
 MULTI_TARGET_KEYS = ("avg_targets_in_fov", "monitoring_time", "avg_centroid_distance_px")
 """The paper's metrics: absent from a single-target scene's result."""
@@ -135,7 +134,9 @@ def steering_factory(
     """The factory for a ``--method`` name.
 
     ``c3net`` (the model), ``hog`` / ``tinyyolo`` / ``pdn`` (detector + SORT, :mod:`uav_tracker.perception`;
-    ``detectors`` says where the YOLO and PDN files are), ``oracle`` (ground truth), ``static``.
+    ``detectors`` says where the YOLO and PDN files are), ``oracle`` (ground truth, with presence 1/0 from
+    whether any target is visible; on a single-target scene from whether the labelled one is annotated),
+    ``static``.
     """
     if method == "oracle":
         return _oracle
@@ -160,8 +161,14 @@ def steering_factory(
 def _oracle(sitl: Any) -> SteeringMethod:
     """Ground truth: the visible targets' centroid, or on a single-target scene the labelled target (in view or not)."""
     if getattr(sitl.scene, "annotation", "multi") == "single":
-        return OracleSteering(lambda k: labelled_target_label(sitl.truth(k)))
-    return OracleSteering(lambda k: sitl.truth(k).label)
+
+        def labelled(k: int) -> Displacement:
+            truth = sitl.truth(k)
+            d = labelled_target_label(truth)
+            return Displacement(d.x, d.y, presence=1.0 if truth.visible or truth.hidden else 0.0)
+
+        return OracleSteering(labelled)
+    return OracleSteering.from_truth(sitl.truth)
 
 
 class _SitlSideRecorder:
@@ -333,6 +340,11 @@ def run_replay(
         "lockstep_timeouts": sitl.lockstep_timeouts,
         "gcs_start": config.gcs_start,
         "gcs_result": gcs_result,
+        "on_lost": controller.config.recovery.on_lost,
+        "lost_episodes": stats.recovery.episodes,
+        "lost_s": stats.recovery.lost_s,
+        "recovered": stats.recovery.recovered,
+        "recovery_active": stats.recovery.presence_steps > 0,
     }
     if isinstance(controller, TrackingController):
         out["slews"] = controller.tracking_stats.slews

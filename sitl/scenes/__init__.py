@@ -12,14 +12,19 @@ from uav_tracker.metrics import ANNOTATION_KINDS
 
 ANNOTATION_CHOICES = ("auto", *ANNOTATION_KINDS)
 
+STRANDING = "synthetic-stranding"
+"""The scene name of the generator's lost-target scenario."""
+
 
 @dataclass(frozen=True, kw_only=True)
 class SceneSpec:
     """How the CLI names a scene.
 
     ``source`` is a path (MOT folder, OTB/UAV123 folder, video file, PETS XML, VisDrone or
-    ``x,y,w,h`` box file) or ``synthetic``. ``gt`` is a MOT gt.txt for a video; ``images`` the image
-    folder for XML / VisDrone / box-file annotations. ``seed``/``frames`` configure the synthetic generator.
+    ``x,y,w,h`` box file), ``synthetic`` (the procedural plaza) or ``synthetic-stranding`` (its
+    lost-target scenario, :mod:`sitl.scenes.synth.stranding`). ``gt`` is a MOT gt.txt for a video;
+    ``images`` the image folder for XML / VisDrone / box-file annotations. ``seed``/``frames`` configure
+    the synthetic generator (default frames: 600; stranding: 1400).
 
     ``annotation``: ``auto`` (the loader's: ``single`` for OTB/UAV123 box files and for MOT folders that
     keep one beside gt.txt, :data:`sitl.scenes.otb.SINGLE_TARGET_MARKERS`; ``multi`` otherwise), or
@@ -64,10 +69,18 @@ def _open(spec: SceneSpec) -> tuple[Scene, str]:
             raise ConfigError("--fps applies to image-folder scenes, not to 'synthetic'")
         cfg = SyntheticConfig(seed=spec.seed, frames=spec.frames or SyntheticConfig().frames)
         return SyntheticScene(cfg), "multi"
+    if spec.source == STRANDING:
+        from sitl.scenes.synth.stranding import STRANDING_FRAMES
+        from sitl.scenes.synthetic import SyntheticConfig, SyntheticScene
+
+        return SyntheticScene(
+            SyntheticConfig(seed=spec.seed, frames=spec.frames or STRANDING_FRAMES, scenario="stranding")
+        ), "multi"
     path = Path(spec.source)
     if not path.exists():
         raise DataError(
-            f"{path}: no such file or folder (expected a MOT or OTB/UAV123 folder, a video, a PETS XML or 'synthetic')"
+            f"{path}: no such file or folder (expected a MOT or OTB/UAV123 folder, a video, a PETS XML, "
+            f"'synthetic' or '{STRANDING}')"
         )
     fps = {} if spec.fps is None else {"fps": spec.fps}
     if path.is_dir():

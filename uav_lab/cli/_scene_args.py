@@ -9,6 +9,8 @@ from sitl.scenes import ANNOTATION_CHOICES, SceneSpec
 
 SCENE_HELP = """SCENE is one of:
   synthetic                       the procedural plaza (--seed, --frames)
+  synthetic-stranding             its lost-target scenario: a group is followed out of the frame while
+                                  others stay in the middle (--seed, --frames; default 1400 = 200 s)
   DIR                             a MOT folder (img/ + gt.txt)
   DIR                             an OTB/UAV123 folder (groundtruth_rect.txt, images in img/ or beside it)
   VIDEO --gt gt.txt               a video file with MOT-format ground truth
