@@ -16,8 +16,10 @@ from abc import ABC, abstractmethod
 
 import numpy as np
 
+from sitl.view import CameraView, WindowView
 from uav_tracker.errors import ConfigError, DataError
 from uav_tracker.geometry.boxes import Box, Target
+from uav_tracker.geometry.camera import CameraConfig, VirtualCamera
 from uav_tracker.metrics import ANNOTATION_KINDS, AnnotationKind
 
 
@@ -62,6 +64,14 @@ class Scene(ABC):
         c0, r0 = max(int(window.left), 0), max(int(window.top), 0)
         c1, r1 = min(int(window.right), w), min(int(window.bottom), h)
         return np.array(img[r0:r1, c0:c1])
+
+    def camera_view(self, camera: CameraConfig) -> CameraView:
+        """How the SITL's camera sees this scene at gimbal angles (:mod:`sitl.view`).
+
+        The default moves the virtual camera's window over :meth:`frame`; a scene whose view is made
+        by the camera's pose (the aerial world) returns its own.
+        """
+        return WindowView(self, VirtualCamera(self.frame_size, camera))
 
     def _check_index(self, index: int) -> None:
         if not 0 <= index < self.frame_count:

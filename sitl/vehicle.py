@@ -72,6 +72,7 @@ from sitl.params import PARAM_MESSAGES, MountParams
 from sitl.reports import CameraAnnouncement
 from sitl.scene import Scene
 from sitl.video import MjpegStreamer
+from sitl.view import CameraView, WindowView
 from uav_tracker.errors import ConfigError, DataError
 from uav_tracker.geometry.camera import VirtualCamera
 from uav_tracker.geometry.truth import ViewTruth, view_truth
@@ -95,9 +96,13 @@ class SitlVehicle:
         self.scene = None if cfg.autopilot_only else scene
         self.cfg = cfg
         self.recorder: Recorder = recorder or NullRecorder()
-        self.camera = VirtualCamera(self.scene.frame_size, cfg.camera) if self.scene is not None else None
-        self.scene_range: AngleLimits | None = self.camera.limits() if self.camera is not None else None
+        self.view: CameraView | None = self.scene.camera_view(cfg.camera) if self.scene is not None else None
+        """How the camera sees the scene at the gimbal's angles (:mod:`sitl.view`; None without a camera)."""
+        self.camera: VirtualCamera | None = self.view.camera if isinstance(self.view, WindowView) else None
+        """The virtual pan/tilt camera of a fixed-frame scene; None for a scene that projects its own views."""
+        self.scene_range: AngleLimits | None = self.view.limits() if self.view is not None else None
         """The angles over which the rendered view can move (None without a camera)."""
+        home = self.view.home if self.view is not None else (0.0, 0.0)
         rules = rules_for(cfg.flavour)
         self.params = MountParams(rules, rules.mount_limits, system_id=cfg.system_id)
         self.limits, travel = self._limits_for(rules.mount_limits)
@@ -108,8 +113,8 @@ class SitlVehicle:
             mode=cfg.gimbal,
             limits=self.limits,
             params=params,
-            initial_pitch_deg=cfg.initial_pitch_deg,
-            initial_yaw_deg=cfg.initial_yaw_deg,
+            initial_pitch_deg=home[0] + cfg.initial_pitch_deg,  # offsets from the view's home (sitl.view)
+            initial_yaw_deg=home[1] + cfg.initial_yaw_deg,
             travel=travel,
         )
         self.fps = float(self.scene.fps) if self.scene is not None else 0.0
@@ -123,7 +128,7 @@ class SitlVehicle:
                 system_id=cfg.system_id,
                 limits=self.limits,
                 camera=None
-                if self.camera is None
+                if self.view is None
                 else CameraAnnouncement(
                     resolution=cfg.camera.output_size,
                     hfov_deg=cfg.camera.fov_h_deg,
@@ -494,14 +499,14 @@ class SitlVehicle:
             pitch, yaw = self.gimbal.pitch_deg, self.gimbal.yaw_deg
             status = self.manager.attitude_status(self._sample(), t_ms)
         self._broadcast(status)
-        assert self.camera is not None and self.scene is not None  # the frame loop runs only with a camera
+        assert self.view is not None and self.scene is not None  # the frame loop runs only with a camera
         try:
-            image = self.camera.render_scene(self.scene, k, pitch, yaw)  # only the window is drawn / cropped
+            image = self.view.render(k, pitch, yaw)  # a window: only it is drawn / cropped
         except DataError as e:
             self._skip_bad_frame(k, e)
             return
-        window = self.camera.window(pitch, yaw)
-        targets = self.scene.targets(k)
+        window = self.view.window(k, pitch, yaw)
+        targets = self.view.targets(k, pitch, yaw)
         truth = view_truth(targets, window)
         with self._lock:
             self.metrics.update(truth.count, truth.centroid_distance_px)
@@ -534,7 +539,7 @@ class SitlVehicle:
             # while the controller works on frame k: what frame k + 1 needs whatever the gimbal
             # does (the synthetic scene places its people here; image files decode ahead on
             # their own). The setpoint cannot be missed: ``seen`` was read before the put.
-            self.scene.targets(k + 1)
+            self.view.prefetch(k + 1)
         if not self._feed.wait_taken(taken, None, self._stop):
             return
         with self._answer_cond:
@@ -587,12 +592,13 @@ class SitlVehicle:
             "limits_mode": c.limits_mode,
             "video_uri": self.video_uri,
             "camera": None
-            if self.camera is None
+            if self.view is None
             else {
-                "window_size": list(c.camera.window_size),
-                "output_size": list(c.camera.output_size),
-                "fov_h_deg": self.camera.fov.h_deg,
-                "fov_v_deg": self.camera.fov.v_deg,
+                "window_size": list(c.camera.window_size if self.camera is not None else self.view.output_size),
+                "output_size": list(self.view.output_size),
+                "fov_h_deg": self.view.fov.h_deg,
+                "fov_v_deg": self.view.fov.v_deg,
+                "home_deg": list(self.view.home),
             },
             "limits_deg": {
                 "pitch_min": self.limits.pitch_min_deg,

@@ -352,8 +352,9 @@ def _switch_on(gcs: SimulatedGroundStation, scene: Scene, sitl: Any, config: Rep
         raise SimulationError(
             f"{name}: the simulated ground station heard no camera within {config.connect_timeout_s:g} s"
         )
-    window = sitl.camera.window(config.initial_pitch_deg, config.initial_yaw_deg)
-    cmd = track_command(config.gcs_start, scene.targets(0), window)
+    home_pitch, home_yaw = sitl.view.home  # the initial angles are offsets from the view's home
+    pitch, yaw = home_pitch + config.initial_pitch_deg, home_yaw + config.initial_yaw_deg
+    cmd = track_command(config.gcs_start, sitl.view.targets(0, pitch, yaw), sitl.view.window(0, pitch, yaw))
     result = gcs.command(found, cmd)
     log.info("simulated ground station: %s -> camera %d/%d: result %s", cmd.description, *found, result)
     if result != wire.MAV_RESULT_ACCEPTED:
