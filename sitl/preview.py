@@ -8,7 +8,9 @@ import cv2
 import numpy as np
 
 from sitl.scene import Box, Scene
-from uav_tracker.geometry.camera import CameraConfig, VirtualCamera
+from sitl.view import WindowView
+from uav_tracker.errors import ConfigError
+from uav_tracker.geometry.camera import CameraConfig
 from uav_tracker.geometry.truth import ViewTruth, view_truth
 
 
@@ -104,9 +106,21 @@ def render_preview(
 ) -> Preview:
     """The full frame with every box, the camera window, visible targets, their centroid and the label arrow.
 
-    Below the frame: the camera's rendered view and a legend with the label values.
+    Below the frame: the camera's rendered view and a legend with the label values. A scene that
+    projects its own views (the aerial world) gets its top-down map instead
+    (:func:`sitl.scenes.aerial.preview.aerial_preview`), the angles being offsets from its home.
     """
-    cam = VirtualCamera(scene.frame_size, camera)
+    view = scene.camera_view(camera or CameraConfig())
+    if not isinstance(view, WindowView):
+        from sitl.scenes.aerial.preview import aerial_preview
+        from sitl.scenes.aerial.scene import AerialView
+
+        if not isinstance(view, AerialView):
+            raise ConfigError(f"scene {scene.name}: no preview for its view ({type(view).__name__})")
+        home_pitch, home_yaw = view.home
+        image, truth, seen = aerial_preview(view, frame_index, home_pitch + pitch_deg, home_yaw + yaw_deg)
+        return Preview(image=image, truth=truth, camera_view=seen)
+    cam = view.camera
     frame = scene.frame(frame_index)
     targets = scene.targets(frame_index)
     win = cam.window(pitch_deg, yaw_deg)

@@ -18,8 +18,11 @@ class SceneSpec:
     """How the CLI names a scene.
 
     ``source`` is a path (MOT folder, OTB/UAV123 folder, video file, PETS XML, VisDrone or
-    ``x,y,w,h`` box file) or ``synthetic``. ``gt`` is a MOT gt.txt for a video; ``images`` the image
-    folder for XML / VisDrone / box-file annotations. ``seed``/``frames`` configure the synthetic generator.
+    ``x,y,w,h`` box file), ``synthetic``, or ``aerial[-PATH][:SEED[:FRAMES[:ALTITUDE_M]]]`` (the
+    procedural aerial world, :mod:`sitl.scenes.aerial.spec`). ``gt`` is a MOT gt.txt for a video (for
+    ``aerial``: real top-down tracks that walk in the world, e.g. SDD ``gt_pedestrian.txt``); ``images``
+    the image folder for XML / VisDrone / box-file annotations. ``seed``/``frames`` configure the
+    generators.
 
     ``annotation``: ``auto`` (the loader's: ``single`` for OTB/UAV123 box files and for MOT folders that
     keep one beside gt.txt, :data:`sitl.scenes.otb.SINGLE_TARGET_MARKERS`; ``multi`` otherwise), or
@@ -64,6 +67,10 @@ def _open(spec: SceneSpec) -> tuple[Scene, str]:
             raise ConfigError("--fps applies to image-folder scenes, not to 'synthetic'")
         cfg = SyntheticConfig(seed=spec.seed, frames=spec.frames or SyntheticConfig().frames)
         return SyntheticScene(cfg), "multi"
+    from sitl.scenes.aerial.spec import is_aerial
+
+    if is_aerial(spec.source) or (spec.source.startswith("aerial") and not Path(spec.source).exists()):
+        return _open_aerial(spec), "multi"  # a misspelt aerial name gets the aerial error
     path = Path(spec.source)
     if not path.exists():
         raise DataError(
@@ -98,3 +105,29 @@ def _open(spec: SceneSpec) -> tuple[Scene, str]:
     if spec.fps is not None:
         raise ConfigError(f"{path}: --fps applies to image-folder scenes; a video has its own rate")
     return VideoScene(path, Path(spec.gt)), "multi"
+
+
+def _open_aerial(spec: SceneSpec) -> Scene:
+    from dataclasses import replace
+
+    from sitl.scenes.aerial import AerialConfig, AerialScene
+    from sitl.scenes.aerial.spec import parse_aerial
+
+    named = parse_aerial(spec.source)
+    if spec.images is not None:
+        raise ConfigError(f"--images applies to annotation files, not to {spec.source!r}")
+    cfg = AerialConfig(
+        path=named.path,
+        seed=spec.seed if named.seed is None else named.seed,
+        frames=named.frames or spec.frames or AerialConfig().frames,
+    )
+    if named.altitude_m is not None:
+        cfg = replace(cfg, altitude_m=named.altitude_m)
+    if spec.fps is not None:
+        cfg = replace(cfg, fps=spec.fps)
+    if spec.gt is not None:
+        tracks = Path(spec.gt)
+        if not tracks.is_file():
+            raise DataError(f"{tracks}: no such tracks file (--gt for {spec.source!r}: MOT-form top-down tracks)")
+        cfg = replace(cfg, tracks_path=tracks)
+    return AerialScene(cfg)

@@ -9,6 +9,11 @@ from sitl.scenes import ANNOTATION_CHOICES, SceneSpec
 
 SCENE_HELP = """SCENE is one of:
   synthetic                       the procedural plaza (--seed, --frames)
+  aerial[-PATH][:SEED[:FRAMES[:ALT]]]
+                                  the procedural aerial world: a gimbal camera on a vehicle flying over a
+                                  park with people, 10-50 m up (ALT, default 30). PATH: hover, orbit or
+                                  transit (default: hover, orbit, transit, a third each). --gt FILE adds
+                                  real top-down tracks (MOT form, e.g. SDD hyang-video7 gt_pedestrian.txt)
   DIR                             a MOT folder (img/ + gt.txt)
   DIR                             an OTB/UAV123 folder (groundtruth_rect.txt, images in img/ or beside it)
   VIDEO --gt gt.txt               a video file with MOT-format ground truth
@@ -88,5 +93,13 @@ def add_vehicle_arguments(p: argparse.ArgumentParser) -> None:
         help="gimbal model: ideal (angle reached by the next frame) or realistic (latency, lag, slew limit)",
     )
     p.add_argument("--fov-h", type=float, default=60.0, help="virtual camera horizontal FoV [deg] (default 60)")
-    p.add_argument("--initial-pitch", type=float, default=0.0, help="initial gimbal pitch [deg] (default 0: centre)")
-    p.add_argument("--initial-yaw", type=float, default=0.0, help="initial gimbal yaw [deg] (default 0: centre)")
+    p.add_argument(
+        "--initial-pitch",
+        type=float,
+        default=0.0,
+        help="initial gimbal pitch [deg], from the scene's home (default 0: the centre; aerial: the mount's "
+        "look-down pitch, -55)",
+    )
+    p.add_argument(
+        "--initial-yaw", type=float, default=0.0, help="initial gimbal yaw [deg], from the home (default 0: centre)"
+    )

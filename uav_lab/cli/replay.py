@@ -21,6 +21,8 @@ EPILOG = """examples:
   uav-tracker replay synthetic --protocol legacy --log logs/replay.mcap
   uav-tracker replay ../shared/data/UAV123/person11 --fps 10 --gimbal realistic   # single-target metrics
   uav-tracker replay synthetic --initial-yaw 20 --gcs-start rectangle   # the ground station switches tracking on
+  uav-tracker replay aerial --frames 200                    # the procedural aerial world: hover, orbit, transit
+  uav-tracker replay aerial-orbit:3:300:20 --method oracle  # orbit, seed 3, 300 frames, 20 m up
 """
 
 

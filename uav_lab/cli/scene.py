@@ -29,8 +29,13 @@ The preview shows the whole frame with every box (amber), the camera window (cya
 counted as visible (green, > 50% of the box inside), their centroid and the label arrow (red);
 below it the camera's view and the label values.
 
+For the aerial world the preview is a top-down map instead: the vehicle (yellow) and its path (white),
+the camera's footprint on the ground (cyan), every person (green when in view, amber otherwise), and
+beside it the camera's view with the boxes; --pitch / --yaw are offsets from the mount's home attitude.
+
 examples:
   uav-tracker scene preview synthetic --frame 100 --out synth.png
+  uav-tracker scene preview aerial-orbit --frame 150 --yaw 20 --out aerial.png
   uav-tracker scene preview ../shared/data/PETS2009/S2L2 --frame 100 --yaw 12 --pitch 3 --out pets.png
 """
 )
