@@ -311,3 +311,23 @@ def test_mining_keeps_the_plate_windows_the_model_fires_on_worst_first(tmp_path:
     fw = load_dataset_dir(parse_data_spec(str(out)))
     assert len(fw.images) == len(found) and not fw.visible.any() and not fw.labels.any()
     assert json.loads((out / "mining.json").read_text())["kept"] == len(found)
+
+
+@pytest.mark.slow
+def test_presence_only_training_leaves_the_displacement_bit_for_bit(tmp_path: Path):
+    from uav_tracker.model.checkpoint import load_checkpoint
+
+    r = _run_cli(["train", *TINY_RUN, "--out", str(tmp_path / "two")])
+    assert r.returncode == 0, r.stderr[-2000:]
+    r = _run_cli(["train", *TINY_RUN, "--out", str(tmp_path / "p"), "--presence", "--presence-only", "--lr", "1e-2",
+                  "--init", str(tmp_path / "two" / "last.pt")])
+    assert r.returncode == 0, r.stderr[-2000:]
+    two = load_checkpoint(tmp_path / "two" / "last.pt").model.eval()
+    three = load_checkpoint(tmp_path / "p" / "last.pt").model.eval()
+    x = torch.rand(4, 3, 240, 320)
+    with torch.no_grad():
+        a, b = two(x), three(x)
+    assert b.shape == (4, 3)
+    assert torch.equal(a, b[:, :2])
+    r = _run_cli(["train", *TINY_RUN, "--out", str(tmp_path / "bad"), "--presence-only"])
+    assert r.returncode == 2 and "presence_only needs" in r.stderr

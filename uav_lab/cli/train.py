@@ -58,6 +58,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="add the presence output (P(a target is visible), BCE beside the Euclidean loss); with "
                         "--init from a two-output model the presence head starts fresh")
     p.add_argument("--presence-weight", type=float, default=0.2, help="weight of the presence BCE (default 0.2)")
+    p.add_argument("--presence-only", action="store_true",
+                   help="train only the presence head (with --presence --init MODEL): the displacement output stays "
+                        "exactly the initial model's")
     p.add_argument("--plateau-patience", type=int, default=2,
                    help="epochs without a better validation loss before the learning rate halves (default 2); "
                         "it never stops training")
@@ -117,6 +120,7 @@ def _train(args: argparse.Namespace) -> int:
         workers=args.workers, resume=args.resume, init=args.init, max_steps=args.max_steps,
         copy_paste=not args.no_copy_paste, progress=not args.no_progress,
         model=C3NetConfig(presence=args.presence), presence_weight=args.presence_weight,
+        presence_only=args.presence_only,
         plateau_patience=args.plateau_patience,
         sampler=SamplerConfig(
             category_weights=(empty, rest * 3 / 7, rest * 4 / 7), paste_fraction=args.paste_fraction,

@@ -67,6 +67,9 @@ class TrainConfig:
     """Epochs without a better validation loss before the learning rate is halved (never stops training)."""
     presence_weight: float = 0.2
     """Weight of the presence head's binary cross-entropy beside the Euclidean loss (models with presence)."""
+    presence_only: bool = False
+    """Train the presence head alone: every other weight and batch-norm statistic stays as ``init`` left it,
+    so the displacement output is bit-for-bit the initial model's."""
     max_steps: int | None = None
     """Stop each epoch after this many steps (tests, smoke runs)."""
     copy_paste: bool = True
@@ -80,6 +83,8 @@ class TrainConfig:
         for name in ("epochs", "batch", "samples_per_epoch"):
             if getattr(self, name) <= 0:
                 raise ConfigError(f"{name} must be positive, got {getattr(self, name)}")
+        if self.presence_only and not self.model.presence:
+            raise ConfigError("presence_only needs a model with the presence output (--presence)")
         if self.val_samples < 0 or self.workers < 0:
             raise ConfigError("val_samples and workers must be >= 0")
         if not (self.lr > 0 and math.isfinite(self.lr)):
@@ -254,7 +259,10 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     log.info("data ready in %.1f s", time.perf_counter() - t_load)
 
     model = C3Net(cfg.model).to(device)
-    optimizer = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+    if cfg.presence_only:
+        for name, p in model.named_parameters():
+            p.requires_grad_(name.startswith("presence_head."))
+    optimizer = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=cfg.lr)
     scheduler = torch.optim.lr_scheduler.ReduceLROnPlateau(optimizer, factor=0.5, patience=cfg.plateau_patience)
     history: list[dict[str, Any]] = []
     start_epoch, best_loss, wall_before = 0, math.inf, 0.0
@@ -316,6 +324,10 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     for epoch in range(start_epoch, cfg.epochs):
         sampler.set_epoch(epoch)
         net.train()
+        if cfg.presence_only:  # frozen layers stay in eval mode: batch norm keeps its statistics, no dropout
+            for m in model.modules():
+                if m is not model and not any(m is x for x in model.presence_head.modules()):  # type: ignore[union-attr]
+                    m.eval()
         t_ep = time.perf_counter()
         losses = []
         it = loader
