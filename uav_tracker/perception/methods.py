@@ -34,10 +34,12 @@ YOLO_SORT = SortConfig(min_hits=1, max_age=3, iou_threshold=0.3)
 YOLO_MOTION_COMPENSATION = True
 """tinyYOLO + KF with camera-motion compensation (13.82 targets without)."""
 PDN_SORT = SortConfig(min_hits=1, max_age=3, iou_threshold=0.3)
-"""SORT settings of PDN + KF (see PDN_SCORE_THRESHOLD for how they were chosen)."""
-PDN_MOTION_COMPENSATION = True
-PDN_SCORE_THRESHOLD = 0.3
-"""PDN's centre-probability threshold."""
+"""SORT settings of PDN + KF (13.97 targets, 24.7 px on the training frames; min_hits 3 -> 10.3-13.9)."""
+PDN_MOTION_COMPENSATION = False
+"""PDN + KF without camera-motion compensation (13.87 targets with it)."""
+PDN_SCORE_THRESHOLD = 0.4
+"""PDN's centre-probability threshold (still-window score 0.062 on the training frames: recall 0.83, precision
+1.00; ``benchmarks/tune_detectors.py --detectors pdn``), with NMS IoU 0.5 (:class:`PdnConfig`'s default)."""
 
 
 @dataclass(frozen=True, kw_only=True)

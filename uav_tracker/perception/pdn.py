@@ -31,8 +31,8 @@ class PdnConfig:
     """Model file and thresholds of :class:`PdnDetector`."""
 
     model_path: Path = DEFAULT_PDN_PATH
-    score_threshold: float = 0.3
-    """Minimum centre probability of a detection."""
+    score_threshold: float = 0.4
+    """Minimum centre probability of a detection (tuned on the training frames, see ``methods.PDN_SCORE_THRESHOLD``)."""
     nms_iou: float = 0.5
     max_people: int = 100
     threads: int = 1
