@@ -10,16 +10,25 @@ from uav_lab.pdn.train import draw_windows, eval_sampler_config
 from uav_lab.training.data import DataSpec, build_sampler
 from uav_tracker.perception.detection import Detector
 
+AP_FLOORS = {"pdn": 0.05, "hog": -1.25, "tinyyolo": 0.05}
+"""Score floors for AP: far below each detector's tuned threshold, so the precision-recall curve is complete
+(the tuned settings are operating points on it); everything else (scan, NMS) is the tuned setting."""
+
 
 def build(detector: str, model: Path | None = None, yolo_dir: Path | None = None) -> Detector:
-    """The detector by name; PDN boxes are scored before NMS's score cut (threshold 0.05) for a full PR curve."""
+    """The detector by name with its tuned settings, except a low score floor (:data:`AP_FLOORS`)."""
+    from dataclasses import replace
+
+    from uav_tracker.perception.hog import HogConfig
     from uav_tracker.perception.methods import DetectorMethodConfig, build_detector
 
     if detector == "pdn":
         from uav_tracker.perception.pdn import DEFAULT_PDN_PATH, PdnConfig, PdnDetector
 
-        return PdnDetector(PdnConfig(model_path=model or DEFAULT_PDN_PATH, score_threshold=0.05))
-    return build_detector(detector, DetectorMethodConfig(yolo_dir=yolo_dir))
+        return PdnDetector(PdnConfig(model_path=model or DEFAULT_PDN_PATH, score_threshold=AP_FLOORS["pdn"]))
+    cfg = DetectorMethodConfig(yolo_dir=yolo_dir, hog=replace(HogConfig(), hit_threshold=AP_FLOORS["hog"]),
+                               yolo_conf_threshold=AP_FLOORS["tinyyolo"])
+    return build_detector(detector, cfg)
 
 
 def detector_ap(detector: str, spec: DataSpec, *, windows: int = 300, seed: int = 0, model: Path | None = None,
