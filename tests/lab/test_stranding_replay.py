@@ -81,3 +81,14 @@ def test_bad_recovery_options_are_one_line_errors(capsys):
     assert len(err) == 1 and "presence_threshold" in err[0] and "1.5" in err[0]
     assert main(["replay", "synthetic-stranding", "--compare-on-lost", "--log", "x.mcap", "--no-progress"]) == 2
     assert "--compare-on-lost" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_the_shipped_c3net_recovers_with_its_presence_output(capsys):
+    """Not only the oracle: the shipped C3Net's third output tells the controller nobody is in view."""
+    assert main(["replay", "synthetic-stranding", "--method", "c3net", "--compare-on-lost", "--json",
+                 "--no-progress"]) == 0
+    by = _json(capsys)
+    assert by["home"]["recovery_active"] and by["home"]["recovered"] >= 1
+    assert by["home"]["monitoring_time"] >= 99.0
+    assert by["hold"]["monitoring_time"] < 20.0  # the same model, stranded when it may only hold

@@ -139,8 +139,24 @@ def test_empty_synthetic_plaza_gives_near_zero_motion(predictor):
     scene = SyntheticScene(SyntheticConfig(seed=31337, frames=40, mean_people=0.0))
     imgs = [img for img, truth in _windows(scene, range(0, 40, 4), 6, seed=4) if not truth.count]
     assert len(imgs) >= 40
-    out = predictor.predict_batch(imgs)
+    out = predictor.predict_batch(imgs)[:, :2]
     assert np.abs(out).max() <= EMPTY_MAX_ABS, np.abs(out).max()
+
+
+def test_presence_says_whether_anyone_is_in_view(predictor):
+    """The third output: low on windows with nobody, high where a person is visible (the model card's table)."""
+    from sitl.scenes.synthetic import SyntheticConfig, SyntheticScene
+
+    assert predictor.has_presence
+    empty = SyntheticScene(SyntheticConfig(seed=31337, frames=40, mean_people=0.0))
+    nobody = [img for img, truth in _windows(empty, range(0, 40, 4), 6, seed=4) if not truth.count]
+    busy = SyntheticScene(SyntheticConfig(seed=9001, frames=120))
+    somebody = [img for img, truth in _windows(busy, range(0, 120, 6), 6, seed=1) if truth.count]
+    p_nobody = predictor.predict_batch(nobody)[:, 2]
+    p_somebody = predictor.predict_batch(somebody)[:, 2]
+    assert len(nobody) >= 40 and len(somebody) >= 40
+    assert (p_nobody < 0.5).mean() >= 0.95, np.sort(p_nobody)[-5:]
+    assert (p_somebody >= 0.5).mean() >= 0.7, np.sort(p_somebody)[:5]  # measured 0.76 on this unseen seed
 
 
 @pytest.mark.data

@@ -247,7 +247,7 @@ def test_presence_head_fine_tunes_from_a_two_output_model_and_exports_two_output
     d = pred.predict(np.zeros((240, 320, 3), np.uint8))
     assert pred.has_presence and d.presence is not None and 0.0 <= d.presence <= 1.0
     assert pred.predict_batch([np.zeros((240, 320, 3), np.uint8)] * 2).shape == (2, 3)
-    old = OnnxPredictor(REPO / "models" / "c3net.onnx")
+    old = OnnxPredictor(export_onnx(load_checkpoint(tmp_path / "two" / "last.pt").model, tmp_path / "two.onnx"))
     assert not old.has_presence and old.predict(np.zeros((240, 320, 3), np.uint8)).presence is None
 
 
