@@ -160,7 +160,7 @@ def steering_factory(
 
 def _oracle(sitl: Any) -> SteeringMethod:
     """Ground truth: the visible targets' centroid, or on a single-target scene the labelled target (in view or not)."""
-    if getattr(sitl.scene, "annotation", "multi") == "single":
+    if getattr(getattr(sitl, "scene", None), "annotation", "multi") == "single":
 
         def labelled(k: int) -> Displacement:
             truth = sitl.truth(k)
@@ -168,7 +168,7 @@ def _oracle(sitl: Any) -> SteeringMethod:
             return Displacement(d.x, d.y, presence=1.0 if truth.visible or truth.hidden else 0.0)
 
         return OracleSteering(labelled)
-    return OracleSteering.from_truth(sitl.truth)
+    return OracleSteering.from_truth(lambda k: sitl.truth(k))  # looked up per frame: sitl may be None here
 
 
 class _SitlSideRecorder:

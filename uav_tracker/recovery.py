@@ -83,8 +83,12 @@ class RecoveryConfig:
     on_lost: OnLost = "home"
     lost_after_s: float = 1.0
     """Seconds of frame time with presence below the threshold before the target counts as lost."""
-    presence_threshold: float = 0.5
-    """A presence below this is "nobody in view"."""
+    presence_threshold: float = 0.1
+    """A presence below this is "nobody in view". 0.1, not 0.5: the shipped C3Net's presence dips below 0.5
+    for seconds while a person stands at the border of the view (a false "lost" slews the camera away), and
+    stays below 0.1 on empty views; chosen on the validation plaza (seed 100: no false episode at 0.1, 1-2
+    at 0.15-0.5, monitoring 99.0 % vs 82-85 %) and the stranding scenario (99.4 % at 0.1, stranded at 0.05).
+    The oracle's and the detectors' presence is 0 or 1, so it does not matter for them."""
     home: AngleCommand | None = None
     """Where ``home`` slews to and ``scan`` sweeps at (pitch); None: the attitude at the first step."""
     slew_rate_deg_s: float = 45.0
