@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 from sitl.flavours import check_flavour
+from sitl.flight import FlightConfig
 from sitl.gimbal import GimbalMode, GimbalParams
 from sitl.mav import check_url
 from sitl.video import parse_video_url
@@ -47,8 +48,15 @@ class SitlConfig:
     """MAVLink 2 signing key file (32 raw bytes or 64 hex digits): sign everything sent, drop what
     is not signed with it; None: no signing."""
     vehicle_yaw_deg: float = 0.0
-    """The hovering vehicle's heading (0 = North): an earth-frame (YAW_LOCK) yaw setpoint is turned
-    into the body frame with it; the camera and the scene are in the body frame."""
+    """The vehicle's heading at the first frame (0 = North): the direction the scene's centre lies in.
+    An earth-frame (YAW_LOCK) yaw setpoint is turned into the body frame with the heading of the moment."""
+    flight: FlightConfig = field(default_factory=FlightConfig)
+    """How the vehicle flies (:mod:`sitl.flight`); the default is the still vehicle. The camera's view
+    direction in the scene is the vehicle's yaw (from its first heading) plus the gimbal's."""
+    vehicle_attitude_rate_hz: float = 10.0
+    """ardupilot's ATTITUDE rate (SRx_EXTRA1); px4 streams it at its own 15 Hz unless told otherwise."""
+    position_rate_hz: float = 5.0
+    """ardupilot's GLOBAL_POSITION_INT and LOCAL_POSITION_NED rate (SRx_POSITION); px4: 5 Hz and 1 Hz."""
     autopilot_only: bool = False
     """Only the autopilot and its gimbal: no camera, no frames, no video, no metrics (free-running;
     the "external autopilot" a camera bridge follows, :mod:`sitl.bridge`). Needs ``lockstep=False``."""
@@ -57,7 +65,9 @@ class SitlConfig:
     over which the view can move) within the flavour's mount limits; ``autopilot``: the mount limits
     alone (ArduPilot MNT1_*: pitch -90..20, yaw +-180; settable with PARAM_SET), as a real autopilot
     that knows nothing of the scene -- the gimbal then stops at the scene's edge while the manager
-    accepts setpoints beyond it. None: ``scene`` with a camera, ``autopilot`` without."""
+    accepts setpoints beyond it. None: ``scene`` with a camera, ``autopilot`` without. With a vehicle that
+    turns, the scene's yaw range is no longer one in the body frame: the yaw limits are the mount's
+    either way, and the view stops at the scene's edge (the window is clamped)."""
 
     def __post_init__(self) -> None:
         check_url(self.mavlink_url)
@@ -84,12 +94,22 @@ class SitlConfig:
             parse_video_url(self.video_url)
         if self.signing_key_path is not None:
             read_signing_key(self.signing_key_path)  # ConfigError naming the file
-        for name in ("initial_pitch_deg", "initial_yaw_deg", "attitude_rate_hz", "status_rate_hz", "vehicle_yaw_deg"):
+        for name in (
+            "initial_pitch_deg",
+            "initial_yaw_deg",
+            "attitude_rate_hz",
+            "status_rate_hz",
+            "vehicle_yaw_deg",
+            "vehicle_attitude_rate_hz",
+            "position_rate_hz",
+        ):
             if not math.isfinite(getattr(self, name)):
                 raise ConfigError(f"{name} must be finite, got {getattr(self, name)}")
         if not 1 <= self.system_id <= 255:
             raise ConfigError(f"system_id must be 1..255, got {self.system_id}")
-
+        for name in ("vehicle_attitude_rate_hz", "position_rate_hz"):
+            if not getattr(self, name) > 0:
+                raise ConfigError(f"{name} must be > 0, got {getattr(self, name)}")
 
     @property
     def limits_mode(self) -> LimitsMode:

@@ -14,15 +14,27 @@ gimbal never reaches: the attitude stays at the stop.
 The model knows no wall clock: every call carries the simulated time in seconds, and
 :meth:`GimbalModel.step` advances the state to that time. Non-finite inputs never reach the state:
 a NaN angle means "keep this axis", non-finite rates are clamped or treated as zero.
+
+Yaw lock (earth frame): the angles are the gimbal's own, relative to the vehicle (yaw from its nose).
+An :class:`AngleSetpoint` with ``yaw_earth_deg`` (a YAW_LOCK setpoint) holds that direction
+relative to North while the vehicle turns: at every step the yaw target is ``yaw_earth_deg``
+less the vehicle's heading then (``heading_deg(t)``), clamped to the limits -- what ArduPilot's
+mount backend does at 50 Hz (``AP_Mount_Backend::MountAngleTarget::get_bf_yaw``) and what a gimbal
+device does with GIMBAL_DEVICE_SET_ATTITUDE's YAW_LOCK (PX4 ``output_mavlink.cpp``). A
+:class:`RateSetpoint` with ``yaw_earth`` turns that earth-frame direction at the rate
+(``update_angle_target_from_rate``). While the heading is the one the setpoint was read at, the
+target is exactly the setpoint's ``yaw_deg``. Any other setpoint (follow) ends the lock.
 """
 
 from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
+from sitl.flight import wrap180
 from uav_tracker.errors import ConfigError
 from uav_tracker.types import AngleLimits
 
@@ -59,18 +71,24 @@ class GimbalParams:
 
 @dataclass(frozen=True, slots=True)
 class AngleSetpoint:
-    """Absolute angles in degrees; None keeps that axis' current target."""
+    """Absolute angles in degrees (yaw relative to the vehicle); None keeps that axis' current target.
+
+    ``yaw_earth_deg``: a yaw-lock setpoint's yaw relative to North, held while the vehicle turns;
+    ``yaw_deg`` is then that direction in the body frame at the instant it was read.
+    """
 
     pitch_deg: float | None
     yaw_deg: float | None
+    yaw_earth_deg: float | None = None
 
 
 @dataclass(frozen=True, slots=True)
 class RateSetpoint:
-    """Angular rates in deg/s (positive: pitch up, yaw right)."""
+    """Angular rates in deg/s (positive: pitch up, yaw right); ``yaw_earth``: the yaw rate is relative to North."""
 
     pitch_rate_deg_s: float
     yaw_rate_deg_s: float
+    yaw_earth: bool = False
 
 
 Setpoint = AngleSetpoint | RateSetpoint
@@ -102,6 +120,7 @@ class GimbalModel:
         initial_pitch_deg: float = 0.0,
         initial_yaw_deg: float = 0.0,
         travel: AngleLimits | None = None,
+        heading_deg: Callable[[float], float] | None = None,
     ) -> None:
         if mode not in ("ideal", "realistic"):
             raise ConfigError(f"gimbal mode must be 'ideal' or 'realistic', got {mode!r}")
@@ -110,6 +129,8 @@ class GimbalModel:
         self.travel = travel or limits
         """Where the gimbal physically stops (see the module docstring)."""
         self.params = params or GimbalParams()
+        self.heading_deg = heading_deg or (lambda t_s: 0.0)
+        """The vehicle's heading at simulated time ``t_s`` (deg from North): what yaw lock compensates."""
         pitch, yaw = self.travel.clamp(*limits.clamp(initial_pitch_deg, initial_yaw_deg))
         self._t_s = 0.0
         self._pitch = pitch
@@ -121,6 +142,9 @@ class GimbalModel:
         self._pitch_rate_deg_s = 0.0
         self._yaw_rate_deg_s = 0.0
         self._pending: deque[tuple[float, Setpoint]] = deque()
+        self._earth_yaw: float | None = None  # yaw lock: the earth-frame yaw target
+        self._lock_heading = 0.0  # the heading the lock's body target was read at
+        self._lock_body_yaw = 0.0  # ... and that body target
 
     # --- state ----------------------------------------------------------------------------
     @property
@@ -144,6 +168,19 @@ class GimbalModel:
     def target_deg(self) -> tuple[float, float]:
         return self._target_pitch, self._target_yaw
 
+    @property
+    def yaw_locked(self) -> bool:
+        """True while the yaw holds an earth-frame direction (a yaw-lock setpoint)."""
+        return self._earth_yaw is not None
+
+    def _locked_yaw(self, t_s: float) -> float:
+        """The body-frame yaw target of the earth-frame lock at ``t_s``."""
+        assert self._earth_yaw is not None
+        heading = self.heading_deg(t_s)
+        if heading == self._lock_heading:
+            return self._lock_body_yaw
+        return self.limits.clamp(self._target_pitch, wrap180(self._earth_yaw - heading))[1]
+
     # --- commands -------------------------------------------------------------------------
     def command(self, setpoint: Setpoint, t_s: float) -> None:
         """Queue a setpoint received at simulated time ``t_s`` (applied after the latency)."""
@@ -165,6 +202,13 @@ class GimbalModel:
             ty = self._target_yaw if yaw is None else yaw
             self._target_pitch, self._target_yaw = self.limits.clamp(tp, ty)
             self._rate = None
+            earth = _finite_or_none(sp.yaw_earth_deg)
+            if earth is not None and yaw is not None:
+                self._earth_yaw = earth
+                self._lock_heading = self.heading_deg(t_s)
+                self._lock_body_yaw = self._target_yaw
+            elif yaw is not None:
+                self._earth_yaw = None
         else:
             cap = self.params.max_rate_deg_s if self.mode == "realistic" else MAX_IDEAL_RATE_DEG_S
 
@@ -173,9 +217,15 @@ class GimbalModel:
                     return 0.0
                 return min(max(r, -cap), cap)
 
-            self._rate = RateSetpoint(clean(sp.pitch_rate_deg_s), clean(sp.yaw_rate_deg_s))
+            self._rate = RateSetpoint(clean(sp.pitch_rate_deg_s), clean(sp.yaw_rate_deg_s), sp.yaw_earth)
             self._last_rate_t_s = t_s
             self._target_pitch, self._target_yaw = self._pitch, self._yaw
+            if sp.yaw_earth:  # turn the direction the camera looks in now, relative to North
+                heading = self.heading_deg(t_s)
+                self._earth_yaw = self._yaw + heading
+                self._lock_heading, self._lock_body_yaw = heading, self._yaw
+            else:
+                self._earth_yaw = None
 
     # --- time -----------------------------------------------------------------------------
     def step(self, t_s: float) -> None:
@@ -211,10 +261,15 @@ class GimbalModel:
                 t_end = min(t_s, self._last_rate_t_s + self.params.rate_timeout_s)
             dt_rate = max(t_end - self._t_s, 0.0)
             tp = self._target_pitch + self._rate.pitch_rate_deg_s * dt_rate
-            ty = self._target_yaw + self._rate.yaw_rate_deg_s * dt_rate
+            if self._earth_yaw is not None:  # an earth-frame rate turns the locked direction
+                ty = self._turn_lock(self._rate.yaw_rate_deg_s * dt_rate, t_s)
+            else:
+                ty = self._target_yaw + self._rate.yaw_rate_deg_s * dt_rate
             self._target_pitch, self._target_yaw = self.limits.clamp(tp, ty)
             if not self._rate_active(t_s):
                 self._rate = None
+        elif self._earth_yaw is not None:
+            self._target_yaw = self._locked_yaw(t_s)
         if self.mode == "ideal":
             self._pitch, self._yaw = self.travel.clamp(self._target_pitch, self._target_yaw)
         else:
@@ -222,12 +277,27 @@ class GimbalModel:
             self._pitch, self._yaw = self.travel.clamp(self._pitch, self._yaw)
         self._t_s = t_s
 
+    def _turn_lock(self, turn_deg: float, t_s: float) -> float:
+        """Turn the earth-frame lock by ``turn_deg``; its body-frame yaw target at ``t_s`` (at a stop it holds)."""
+        assert self._earth_yaw is not None
+        heading = self.heading_deg(t_s)
+        if heading == self._lock_heading:
+            body = self.limits.clamp(self._target_pitch, self._lock_body_yaw + turn_deg)[1]
+        else:
+            body = self.limits.clamp(self._target_pitch, wrap180(self._earth_yaw + turn_deg - heading))[1]
+        self._lock_heading, self._lock_body_yaw = heading, body
+        self._earth_yaw = body + heading
+        return body
+
     def _lag(self, dt: float) -> None:
         tau = self.params.tau_s
         vmax = self.params.max_rate_deg_s
         n = max(1, math.ceil(dt / max(min(tau / 4.0, 0.005), 1e-4))) if tau > 0 else 1
         h = dt / n
-        for _ in range(n):
+        locked = self._earth_yaw is not None and self._rate is None
+        for i in range(n):
+            if locked:  # the lock's target moves with the heading within the step
+                self._target_yaw = self._locked_yaw(self._t_s + (i + 1) * h)
             for axis in ("pitch", "yaw"):
                 pos = getattr(self, f"_{axis}")
                 err = getattr(self, f"_target_{axis}") - pos

@@ -20,9 +20,15 @@ flavour. What every flavour shares:
   mode; GPS_POINT and MAVLINK_TARGETING go through the flavour's checks; other modes -> FAILED;
 * REQUEST_MESSAGE / SET_MESSAGE_INTERVAL for a message we cannot send get the flavour's
   ``cannot_send_result``. Non-finite values never reach the attitude;
-* the yaw frame of a setpoint follows its flags: YAW_LOCK = earth frame (North), turned into the
-  body frame with the vehicle's heading (``ManagerConfig.vehicle_yaw_deg``); without it the yaw
-  is relative to the vehicle. The flags of the latest setpoint are kept (``last_setpoint_flags``);
+* the yaw frame of a setpoint follows its flags: YAW_LOCK = earth frame (North), read in the body
+  frame with the vehicle's heading at that instant (``AttitudeSample.vehicle_yaw_deg``, else
+  ``ManagerConfig.vehicle_yaw_deg``) and handed to the gimbal as an earth-frame lock that it holds
+  while the vehicle turns (:mod:`sitl.gimbal`); without it the yaw is relative to the vehicle and
+  turns with it. Both autopilots read only the YAW_LOCK bit (PX4 ``input_mavlink.cpp``: frames
+  AngleAbsoluteFrame; ArduPilot ``AP_Mount``: ``yaw_is_ef``), not YAW_IN_EARTH_FRAME. The flags of the
+  latest setpoint are kept (``last_setpoint_flags``);
+* GIMBAL_DEVICE_ATTITUDE_STATUS (285) reports the yaw in the frame the flavour reports it in
+  (:attr:`~sitl.flavours.FlavourRules.earth_frame_status`);
 * stream intervals are kept per MAVLink port (``Incoming.link``): SET_MESSAGE_INTERVAL on one
   port leaves the others alone, as on ArduPilot's serial channels and PX4's mavlink instances;
 * :meth:`GimbalManager.reboot` forgets the control owner, the yaw lock and the stream intervals
@@ -104,7 +110,12 @@ class ManagerConfig:
     attitude_rate_hz: float = 10.0
     status_rate_hz: float = 5.0
     vehicle_yaw_deg: float = 0.0
-    """The vehicle's heading: earth-frame (YAW_LOCK) yaw setpoints are turned into the body frame with it."""
+    """The vehicle's heading when the attitude sample does not say (a still vehicle): earth-frame
+    (YAW_LOCK) yaw setpoints are turned into the body frame with it."""
+    vehicle_attitude_rate_hz: float = 10.0
+    """ardupilot's ATTITUDE rate (SRx_EXTRA1); px4 streams its own 15 Hz."""
+    position_rate_hz: float = 5.0
+    """ardupilot's GLOBAL_POSITION_INT / LOCAL_POSITION_NED rate (SRx_POSITION); px4 streams 5 Hz / 1 Hz."""
 
     def __post_init__(self) -> None:
         check_flavour(self.flavour)
@@ -112,7 +123,7 @@ class ManagerConfig:
             raise ConfigError(f"vehicle_yaw_deg must be finite, got {self.vehicle_yaw_deg}")
         if not 1 <= self.system_id <= 255:
             raise ConfigError(f"system_id must be 1..255, got {self.system_id}")
-        for name in ("attitude_rate_hz", "status_rate_hz"):
+        for name in ("attitude_rate_hz", "status_rate_hz", "vehicle_attitude_rate_hz", "position_rate_hz"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
                 raise ConfigError(f"{name} must be > 0, got {v}")
@@ -135,13 +146,20 @@ class GimbalManager:
         self._link_streams: dict[int, StreamIntervals] = {0: self.streams}
         self._warned_ignored: set[int] = set()
         self._boot_ms = 0
+        self._heading_deg = config.vehicle_yaw_deg  # the vehicle's heading at the message being handled
         self.last_setpoint_flags: int | None = None
         """GIMBAL_MANAGER_FLAGS of the latest 287 / 282 / 1000 that passed the gating (None before one)."""
 
     # --- streams --------------------------------------------------------------------------
     def _new_streams(self) -> StreamIntervals:
         c = self.config
-        return StreamIntervals(self.rules, attitude_rate_hz=c.attitude_rate_hz, status_rate_hz=c.status_rate_hz)
+        return StreamIntervals(
+            self.rules,
+            attitude_rate_hz=c.attitude_rate_hz,
+            status_rate_hz=c.status_rate_hz,
+            vehicle_attitude_rate_hz=c.vehicle_attitude_rate_hz,
+            position_rate_hz=c.position_rate_hz,
+        )
 
     def streams_for(self, link: int) -> StreamIntervals:
         """The SET_MESSAGE_INTERVAL state of one MAVLink port (ArduPilot and PX4 keep one per channel)."""
@@ -164,13 +182,18 @@ class GimbalManager:
 
     def attitude_status(self, att: AttitudeSample, time_boot_ms: int) -> Outgoing:
         """GIMBAL_DEVICE_ATTITUDE_STATUS (285) of the given attitude (``time_boot_ms``: simulated time)."""
-        return reports.attitude_status(self.rules, att, self._flags(), self._uptime_ms(time_boot_ms))
+        heading = self.config.vehicle_yaw_deg if att.vehicle_yaw_deg is None else att.vehicle_yaw_deg
+        return reports.attitude_status(self.rules, att, self._flags(), self._uptime_ms(time_boot_ms), heading)
 
     def manager_status(self, time_boot_ms: int) -> Outgoing:
         """GIMBAL_MANAGER_STATUS (281) with the control owners (``time_boot_ms``: simulated time)."""
         return reports.manager_status(self.rules, self._flags(), self.primary, self._uptime_ms(time_boot_ms))
 
     # --- reboot ---------------------------------------------------------------------------
+    def uptime_ms(self, now_ms: int) -> int:
+        """``time_boot_ms`` on the wire at simulated time ``now_ms`` (for the vehicle's own telemetry)."""
+        return self._uptime_ms(now_ms)
+
     def _uptime_ms(self, now_ms: int) -> int:
         """``time_boot_ms`` on the wire: simulated time since the last (simulated) boot."""
         return max(0, int(now_ms) - self._boot_ms)
@@ -194,6 +217,8 @@ class GimbalManager:
     def handle(self, msg: Incoming, now_ms: int, attitude: AttitudeSample) -> Reaction:
         """React to one message; never raises on bad field values."""
         r = Reaction()
+        heading = attitude.vehicle_yaw_deg
+        self._heading_deg = self.config.vehicle_yaw_deg if heading is None or not math.isfinite(heading) else heading
         try:
             if msg.msg_type in ("COMMAND_LONG", "COMMAND_INT"):
                 self._handle_command(msg, now_ms, attitude, r)
@@ -244,29 +269,36 @@ class GimbalManager:
         return AngleSetpoint(p, y)
 
     def _body_yaw_deg(self, yaw: float | None) -> float | None:
-        """A yaw setpoint in the body frame: an earth-frame one (YAW_LOCK) less the vehicle's heading.
+        """A yaw setpoint in the body frame: an earth-frame one (YAW_LOCK) less the vehicle's heading now.
 
         GIMBAL_DEVICE_FLAGS_YAW_LOCK (common.xml): "the yaw angle ... relative to North (earth frame),
         else relative to the vehicle heading"; both autopilots read YAW_LOCK so (PX4
         ``input_mavlink.cpp``, ArduPilot ``AP_Mount``: ``yaw_is_ef``). With heading 0 the frames agree.
         """
-        heading = self.config.vehicle_yaw_deg
+        heading = self._heading_deg
         if yaw is None or math.isnan(yaw) or not self.yaw_lock or heading == 0.0:
             return yaw
         return (yaw - heading + 180.0) % 360.0 - 180.0
 
     def _apply(self, d: Decision, r: Reaction) -> int:
-        """Apply a flavour's decision: the drop, YAW_LOCK, the clamped setpoint; returns the ACK result."""
+        """Apply a flavour's decision: the drop, YAW_LOCK, the clamped setpoint; returns the ACK result.
+
+        Under YAW_LOCK the setpoint also carries its earth-frame yaw, which the gimbal holds while the
+        vehicle turns (an angle), or says that its yaw rate turns an earth-frame direction (a rate).
+        """
         if d.dropped is not None:
             r.drop(d.dropped, d.detail)
         if d.yaw_lock is not None:
             self.yaw_lock = d.yaw_lock
         sp = d.setpoint
         if isinstance(sp, AngleSetpoint):
-            r.setpoint = self._angles(sp.pitch_deg, self._body_yaw_deg(sp.yaw_deg))
+            angles = self._angles(sp.pitch_deg, self._body_yaw_deg(sp.yaw_deg))
+            earth = sp.yaw_deg if self.yaw_lock and angles.yaw_deg is not None else None
+            r.setpoint = angles if earth is None else AngleSetpoint(angles.pitch_deg, angles.yaw_deg, earth)
         elif isinstance(sp, RateSetpoint):  # an infinite rate is no rate: that axis stops (as NaN does)
             r.setpoint = RateSetpoint(
-                *(v if math.isfinite(v) else 0.0 for v in (sp.pitch_rate_deg_s, sp.yaw_rate_deg_s))
+                *(v if math.isfinite(v) else 0.0 for v in (sp.pitch_rate_deg_s, sp.yaw_rate_deg_s)),
+                yaw_earth=self.yaw_lock,
             )
         else:
             r.setpoint = sp

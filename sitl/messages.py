@@ -46,6 +46,9 @@ CMD_DO_GIMBAL_MANAGER_PITCHYAW = 1000
 CMD_DO_GIMBAL_MANAGER_CONFIGURE = 1001
 
 MSG_HEARTBEAT = 0
+MSG_ATTITUDE = 30
+MSG_LOCAL_POSITION_NED = 32
+MSG_GLOBAL_POSITION_INT = 33
 MSG_AUTOPILOT_VERSION = 148
 MSG_CAMERA_INFORMATION = 259
 MSG_VIDEO_STREAM_INFORMATION = 269
@@ -55,7 +58,9 @@ MSG_GIMBAL_MANAGER_SET_ATTITUDE = 282
 MSG_GIMBAL_DEVICE_INFORMATION = 283
 MSG_GIMBAL_DEVICE_ATTITUDE_STATUS = 285
 MSG_GIMBAL_MANAGER_SET_PITCHYAW = 287
-STREAMABLE = (MSG_GIMBAL_MANAGER_STATUS, MSG_GIMBAL_DEVICE_ATTITUDE_STATUS)
+VEHICLE_STREAMS = (MSG_ATTITUDE, MSG_GLOBAL_POSITION_INT, MSG_LOCAL_POSITION_NED)
+"""What the autopilot streams about the vehicle itself (from compid 1)."""
+STREAMABLE = (MSG_GIMBAL_MANAGER_STATUS, MSG_GIMBAL_DEVICE_ATTITUDE_STATUS, *VEHICLE_STREAMS)
 
 # --- gimbal flags and capabilities --------------------------------------------------------------
 FLAG_RETRACT = 1
@@ -64,6 +69,7 @@ FLAG_ROLL_LOCK = 4
 FLAG_PITCH_LOCK = 8
 FLAG_YAW_LOCK = 16
 FLAG_YAW_IN_VEHICLE_FRAME = 32
+FLAG_YAW_IN_EARTH_FRAME = 64
 
 CAP_HAS_RETRACT = 1
 CAP_HAS_NEUTRAL = 2
@@ -137,12 +143,17 @@ class Outgoing:
 
 @dataclass(frozen=True, slots=True)
 class AttitudeSample:
-    """The gimbal state the manager reports."""
+    """The gimbal state the manager reports (yaw relative to the vehicle), and the vehicle's heading then.
+
+    ``vehicle_yaw_deg`` None: the heading of :attr:`sitl.manager.ManagerConfig.vehicle_yaw_deg`.
+    """
 
     pitch_deg: float
     yaw_deg: float
     pitch_rate_deg_s: float = 0.0
     yaw_rate_deg_s: float = 0.0
+    vehicle_yaw_deg: float | None = None
+    vehicle_yaw_rate_deg_s: float = 0.0
 
 
 class DropReason(Enum):

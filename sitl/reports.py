@@ -1,4 +1,4 @@
-"""The messages the SITL sends about itself: heartbeats, gimbal status and information, camera, version.
+"""The messages the SITL sends about itself: heartbeats, gimbal status and information, telemetry, camera, version.
 
 Pure builders of :class:`~sitl.messages.Outgoing`: the flavour's rules say which component sends
 what with which ``gimbal_device_id``; the caller passes the state (attitude, flags, primary).
@@ -11,11 +11,14 @@ from dataclasses import dataclass
 from typing import Any
 
 from sitl.flavours.base import FlavourRules
+from sitl.flight import VehiclePose, wrap180
 from sitl.messages import (
     CAMERA_CAP_FLAGS_HAS_VIDEO_STREAM,
     DEVICE_CAPS,
     DEVICE_COMPID,
+    FLAG_YAW_IN_EARTH_FRAME,
     FLAG_YAW_IN_VEHICLE_FRAME,
+    FLAG_YAW_LOCK,
     MANAGER_COMPID,
     MAV_AUTOPILOT_INVALID,
     MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
@@ -32,6 +35,8 @@ from sitl.messages import (
 )
 from uav_tracker.geometry.rotations import quaternion_from_euler_deg
 from uav_tracker.types import AngleLimits
+
+_NAN = float("nan")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -76,27 +81,100 @@ def heartbeats(rules: FlavourRules) -> list[Outgoing]:
     ]
 
 
-def attitude_status(rules: FlavourRules, att: AttitudeSample, flags: int, time_boot_ms: int) -> Outgoing:
-    """GIMBAL_DEVICE_ATTITUDE_STATUS (285) of the given attitude; ``flags`` are the manager's lock flags."""
+def attitude_status(
+    rules: FlavourRules, att: AttitudeSample, flags: int, time_boot_ms: int, heading_deg: float = 0.0
+) -> Outgoing:
+    """GIMBAL_DEVICE_ATTITUDE_STATUS (285) of the given attitude; ``flags`` are the manager's lock flags.
+
+    The yaw is in the frame the flavour reports (:attr:`~sitl.flavours.FlavourRules.earth_frame_status`):
+    relative to the vehicle (YAW_IN_VEHICLE_FRAME), or under YAW_LOCK relative to North (YAW_IN_EARTH_FRAME:
+    the gimbal's yaw plus the vehicle's ``heading_deg``). ``delta_yaw`` is the vehicle's yaw relating the
+    two frames where the flavour knows it, NaN where it does not (ardupilot).
+    """
     src, dev_id = rules.status_source
-    q = quaternion_from_euler_deg(0.0, att.pitch_deg, att.yaw_deg)
+    vehicle_rate = att.vehicle_yaw_rate_deg_s
+    earth = rules.earth_frame_status and bool(flags & FLAG_YAW_LOCK)
+    yaw, yaw_rate = att.yaw_deg, att.yaw_rate_deg_s
+    if earth:
+        yaw, yaw_rate = wrap180(att.yaw_deg + heading_deg), att.yaw_rate_deg_s + vehicle_rate
+    q = quaternion_from_euler_deg(0.0, att.pitch_deg, yaw)
+    delta, delta_rate = (
+        (math.radians(heading_deg), math.radians(vehicle_rate)) if rules.earth_frame_status else (_NAN, _NAN)
+    )
     return Outgoing(
         "GIMBAL_DEVICE_ATTITUDE_STATUS",
         {
             "target_system": 0,
             "target_component": 0,
             "time_boot_ms": _time(time_boot_ms),
-            "flags": flags | FLAG_YAW_IN_VEHICLE_FRAME,
+            "flags": flags | (FLAG_YAW_IN_EARTH_FRAME if earth else FLAG_YAW_IN_VEHICLE_FRAME),
             "q": list(q.wxyz()),
             "angular_velocity_x": 0.0,
             "angular_velocity_y": math.radians(att.pitch_rate_deg_s),
-            "angular_velocity_z": math.radians(att.yaw_rate_deg_s),
+            "angular_velocity_z": math.radians(yaw_rate),
             "failure_flags": 0,
-            "delta_yaw": math.radians(att.yaw_deg),
-            "delta_yaw_velocity": math.radians(att.yaw_rate_deg_s),
+            "delta_yaw": delta,
+            "delta_yaw_velocity": delta_rate,
             "gimbal_device_id": dev_id,
         },
         src,
+    )
+
+
+def vehicle_attitude(pose: VehiclePose, time_boot_ms: int) -> Outgoing:
+    """ATTITUDE (30) of the vehicle: roll, pitch, yaw [rad, yaw in -pi..pi] and their rates [rad/s]."""
+    return Outgoing(
+        "ATTITUDE",
+        {
+            "time_boot_ms": _time(time_boot_ms),
+            "roll": math.radians(pose.roll_deg),
+            "pitch": math.radians(pose.pitch_deg),
+            "yaw": math.radians(pose.yaw_deg),
+            "rollspeed": math.radians(pose.roll_rate_deg_s),
+            "pitchspeed": math.radians(pose.pitch_rate_deg_s),
+            "yawspeed": math.radians(pose.yaw_rate_deg_s),
+        },
+    )
+
+
+def global_position(
+    pose: VehiclePose, lat_lon_deg: tuple[float, float], home_alt_m: float, time_boot_ms: int
+) -> Outgoing:
+    """GLOBAL_POSITION_INT (33): degE7, altitude above mean sea level and above home [mm], NED speeds [cm/s], cdeg."""
+    lat, lon = lat_lon_deg
+
+    def cm_s(v: float) -> int:
+        return max(-32768, min(32767, round(v * 100.0)))
+
+    return Outgoing(
+        "GLOBAL_POSITION_INT",
+        {
+            "time_boot_ms": _time(time_boot_ms),
+            "lat": round(lat * 1e7),
+            "lon": round(lon * 1e7),
+            "alt": round((home_alt_m + pose.altitude_m) * 1000.0),
+            "relative_alt": round(pose.altitude_m * 1000.0),
+            "vx": cm_s(pose.vn_m_s),
+            "vy": cm_s(pose.ve_m_s),
+            "vz": cm_s(pose.vd_m_s),
+            "hdg": round(pose.yaw_deg * 100.0) % 36000,
+        },
+    )
+
+
+def local_position(pose: VehiclePose, time_boot_ms: int) -> Outgoing:
+    """LOCAL_POSITION_NED (32): metres from home (x North, y East, z down) and NED speeds [m/s]."""
+    return Outgoing(
+        "LOCAL_POSITION_NED",
+        {
+            "time_boot_ms": _time(time_boot_ms),
+            "x": pose.north_m,
+            "y": pose.east_m,
+            "z": pose.down_m,
+            "vx": pose.vn_m_s,
+            "vy": pose.ve_m_s,
+            "vz": pose.vd_m_s,
+        },
     )
 
 

@@ -6,10 +6,20 @@ and a gimbal device (compid 154), answers Gimbal Protocol v2 (:mod:`sitl.manager
 of one flavour (:mod:`sitl.flavours`), streams 281/285, and keeps the ground truth and the
 paper's metrics of the run.
 
+The vehicle flies (``SitlConfig.flight``, :mod:`sitl.flight`; still by default) and streams ATTITUDE,
+GLOBAL_POSITION_INT and LOCAL_POSITION_NED from the autopilot at the flavour's rates. The camera's
+view direction in the scene is the vehicle's yaw (relative to its heading at the first frame, where
+the scene's centre lies) plus the gimbal's yaw, which is relative to the vehicle: in follow the view
+turns with the vehicle, in yaw lock the gimbal turns back against it. The virtual camera stays a
+direction (the scene's window at those angles, clamped at its edges; a view beyond +-90 deg of the
+scene's centre stays at its edge): a recorded scene has no depth, so the vehicle's position and its
+roll and pitch (the gimbal keeps the horizon) do not move the picture.
+
 Lock-step (``lockstep=True``), for each frame ``k``:
 
 1. step the gimbal model to ``t_k = round(k * 1000 / fps)`` ms (simulated time);
-2. send GIMBAL_DEVICE_ATTITUDE_STATUS (285) with ``time_boot_ms = t_k``;
+2. send ATTITUDE and then GIMBAL_DEVICE_ATTITUDE_STATUS (285) with ``time_boot_ms = t_k`` (the
+   vehicle's and the gimbal's attitude at the capture instant);
 3. render the window at that attitude, compute the ground truth, update the metrics and the
    recorder (truth, frame), publish to the video stream if one is configured;
 4. put ``Frame(image, t_ns, index=k, sim_time_ms=t_k)`` in the feed (:meth:`SitlVehicle.lockstep_feed`);
@@ -53,8 +63,10 @@ from collections import OrderedDict
 from dataclasses import asdict, replace
 from typing import Any
 
+from sitl import reports
 from sitl.config import SitlConfig
 from sitl.flavours import rules_for
+from sitl.flight import FlightModel, VehiclePose, wrap180
 from sitl.gimbal import GimbalModel, GimbalParams, intersect_limits
 from sitl.lockstep import LockstepFeed
 from sitl.manager import GimbalManager, ManagerConfig
@@ -62,8 +74,11 @@ from sitl.mav import LinkStats, MavEndpoint
 from sitl.messages import (
     DEVICE_COMPID,
     MANAGER_COMPID,
+    MSG_ATTITUDE,
     MSG_GIMBAL_DEVICE_ATTITUDE_STATUS,
     MSG_GIMBAL_MANAGER_STATUS,
+    MSG_GLOBAL_POSITION_INT,
+    MSG_LOCAL_POSITION_NED,
     AttitudeSample,
     Incoming,
     Outgoing,
@@ -84,6 +99,16 @@ log = logging.getLogger(__name__)
 HEARTBEAT_INTERVAL_S = 1.0
 TRUTH_FRAMES_KEPT = 1024
 """Ground truth kept for :meth:`SitlVehicle.truth` (the latest frames: a long run must not grow)."""
+MAX_VIEW_YAW_DEG = 89.0
+"""The virtual camera's window follows the view up to this far from the scene's centre (tan grows without bound)."""
+STREAMS = (
+    ("281", MSG_GIMBAL_MANAGER_STATUS),
+    ("285", MSG_GIMBAL_DEVICE_ATTITUDE_STATUS),
+    ("30", MSG_ATTITUDE),
+    ("33", MSG_GLOBAL_POSITION_INT),
+    ("32", MSG_LOCAL_POSITION_NED),
+)
+"""The streamed messages, per MAVLink port, by schedule key."""
 
 
 class SitlVehicle:
@@ -99,6 +124,8 @@ class SitlVehicle:
         self.scene_range: AngleLimits | None = self.camera.limits() if self.camera is not None else None
         """The angles over which the rendered view can move (None without a camera)."""
         rules = rules_for(cfg.flavour)
+        self.flight = FlightModel(cfg.flight, heading_deg=cfg.vehicle_yaw_deg)
+        """Where the vehicle is at each instant of simulated time (:meth:`FlightModel.pose`)."""
         self.params = MountParams(rules, rules.mount_limits, system_id=cfg.system_id)
         self.limits, travel = self._limits_for(rules.mount_limits)
         params = cfg.gimbal_params or GimbalParams()
@@ -111,6 +138,7 @@ class SitlVehicle:
             initial_pitch_deg=cfg.initial_pitch_deg,
             initial_yaw_deg=cfg.initial_yaw_deg,
             travel=travel,
+            heading_deg=self.flight.yaw_deg,
         )
         self.fps = float(self.scene.fps) if self.scene is not None else 0.0
         if self.scene is not None and not (math.isfinite(self.fps) and self.fps > 0):
@@ -133,6 +161,8 @@ class SitlVehicle:
                 attitude_rate_hz=cfg.attitude_rate_hz,
                 status_rate_hz=cfg.status_rate_hz,
                 vehicle_yaw_deg=cfg.vehicle_yaw_deg,
+                vehicle_attitude_rate_hz=cfg.vehicle_attitude_rate_hz,
+                position_rate_hz=cfg.position_rate_hz,
             )
         )
         self.metrics = MonitoringMetrics()
@@ -285,6 +315,18 @@ class SitlVehicle:
             except KeyError:
                 raise IndexError(f"frame {frame_index} has not been delivered") from None
 
+    def pose(self) -> VehiclePose:
+        """The vehicle's pose now (simulated time: the current frame's in lock-step)."""
+        return self.flight.pose(self._now_ms() / 1000.0)
+
+    def view_yaw_deg(self, gimbal_yaw_deg: float, t_s: float) -> float:
+        """Where the camera looks in the scene at ``t_s``: the gimbal's yaw plus the vehicle's turn since frame 0.
+
+        In [-180, 180); the window follows it up to :data:`MAX_VIEW_YAW_DEG` and stays at the scene's edge beyond.
+        """
+        turned = wrap180(self.flight.yaw_deg(t_s) - self.flight.start_yaw_deg)
+        return gimbal_yaw_deg if turned == 0.0 else wrap180(gimbal_yaw_deg + turned)
+
     @property
     def attitude(self) -> GimbalAttitude:
         """The gimbal's current attitude (time_boot_ms = simulated time of the last step)."""
@@ -327,9 +369,21 @@ class SitlVehicle:
             return int(self._frame_ms)
         return int((time.monotonic() - self._t0) * self.cfg.speed * 1000.0)
 
-    def _sample(self) -> AttitudeSample:
+    def _sample(self, now_ms: int) -> AttitudeSample:
+        """The gimbal's state and the vehicle's heading at simulated time ``now_ms``."""
         pr, yr = self.gimbal.rates_deg_s
-        return AttitudeSample(self.gimbal.pitch_deg, self.gimbal.yaw_deg, pr, yr)
+        pose = self.flight.pose(now_ms / 1000.0)
+        return AttitudeSample(self.gimbal.pitch_deg, self.gimbal.yaw_deg, pr, yr, pose.yaw_deg, pose.yaw_rate_deg_s)
+
+    def _telemetry(self, msg_id: int, now_ms: int) -> Outgoing:
+        """ATTITUDE, GLOBAL_POSITION_INT or LOCAL_POSITION_NED of the vehicle at simulated time ``now_ms``."""
+        pose = self.flight.pose(now_ms / 1000.0)
+        boot_ms = self.manager.uptime_ms(now_ms)
+        if msg_id == MSG_ATTITUDE:
+            return reports.vehicle_attitude(pose, boot_ms)
+        if msg_id == MSG_GLOBAL_POSITION_INT:
+            return reports.global_position(pose, self.flight.lat_lon_deg(pose), self.flight.config.home_alt_m, boot_ms)
+        return reports.local_position(pose, boot_ms)
 
     # --- limits ---------------------------------------------------------------------------
     def _limits_for(self, mount: AngleLimits) -> tuple[AngleLimits, AngleLimits]:
@@ -337,6 +391,8 @@ class SitlVehicle:
         scene = self.scene_range
         if scene is None:
             return mount, mount
+        if self.flight.moves:  # the scene's yaw range is in the world: in the body frame it turns with the vehicle
+            scene = replace(scene, yaw_min_deg=mount.yaw_min_deg, yaw_max_deg=mount.yaw_max_deg)
         in_range = intersect_limits(scene, mount)
         if self.cfg.limits_mode == "scene":
             return in_range, in_range
@@ -378,7 +434,7 @@ class SitlVehicle:
             if not self.cfg.lockstep:
                 self.gimbal.step(now_ms / 1000.0)
             primary_before = self.manager.primary
-            reaction = self.manager.handle(msg, now_ms, self._sample())
+            reaction = self.manager.handle(msg, now_ms, self._sample(now_ms))
             if reaction.setpoint is not None:
                 self.gimbal.command(reaction.setpoint, now_ms / 1000.0)
             if reaction.answered:
@@ -407,8 +463,9 @@ class SitlVehicle:
 
     # --- threads --------------------------------------------------------------------------
     def _schedule_loop(self) -> None:
-        """Heartbeats (1 Hz, every port) and each port's 281/285 streams at its current intervals."""
-        keys = [(None, "hb")] + [(mav, k) for mav in self._mavs for k in ("281", "285")]
+        """Heartbeats (1 Hz, every port) and each port's streams (281, 285, the vehicle's) at its current intervals."""
+        ids = dict(STREAMS)
+        keys = [(None, "hb")] + [(mav, k) for mav in self._mavs for k, _ in STREAMS]
         next_due: dict[tuple[MavEndpoint | None, str], float] = dict.fromkeys(keys, 0.0)
         try:
             while not self._stop.is_set():
@@ -417,9 +474,7 @@ class SitlVehicle:
                     intervals = {
                         (mav, k): HEARTBEAT_INTERVAL_S
                         if mav is None
-                        else self.manager.stream_interval_s(
-                            MSG_GIMBAL_MANAGER_STATUS if k == "281" else MSG_GIMBAL_DEVICE_ATTITUDE_STATUS, mav.link
-                        )
+                        else self.manager.stream_interval_s(ids[k], mav.link)
                         for mav, k in keys
                     }
                 due: list[tuple[MavEndpoint | None, Outgoing]] = []
@@ -434,10 +489,12 @@ class SitlVehicle:
                                 due.extend((None, out) for out in self.manager.heartbeats())
                             elif key == "281":
                                 due.append((mav, self.manager.manager_status(now_ms)))
-                            else:
+                            elif key == "285":
                                 if not self.cfg.lockstep:
                                     self.gimbal.step(now_ms / 1000.0)
-                                due.append((mav, self.manager.attitude_status(self._sample(), now_ms)))
+                                due.append((mav, self.manager.attitude_status(self._sample(now_ms), now_ms)))
+                            else:
+                                due.append((mav, self._telemetry(ids[key], now_ms)))
                         next_due[mav, key] = max(next_due[mav, key] + interval, now + interval * 0.5)
                 for mav, out in due:
                     if mav is None:
@@ -492,15 +549,19 @@ class SitlVehicle:
             self._frame_ms = t_ms
             self.gimbal.step(t_ms / 1000.0)
             pitch, yaw = self.gimbal.pitch_deg, self.gimbal.yaw_deg
-            status = self.manager.attitude_status(self._sample(), t_ms)
+            vehicle = self._telemetry(MSG_ATTITUDE, t_ms)
+            status = self.manager.attitude_status(self._sample(t_ms), t_ms)
+        self._broadcast(vehicle)  # first: a client turning 285 into North has the heading of the same instant
         self._broadcast(status)
         assert self.camera is not None and self.scene is not None  # the frame loop runs only with a camera
+        view_yaw = self.view_yaw_deg(yaw, t_ms / 1000.0)
+        view_yaw = min(max(view_yaw, -MAX_VIEW_YAW_DEG), MAX_VIEW_YAW_DEG) if view_yaw != yaw else yaw
         try:
-            image = self.camera.render_scene(self.scene, k, pitch, yaw)  # only the window is drawn / cropped
+            image = self.camera.render_scene(self.scene, k, pitch, view_yaw)  # only the window is drawn / cropped
         except DataError as e:
             self._skip_bad_frame(k, e)
             return
-        window = self.camera.window(pitch, yaw)
+        window = self.camera.window(pitch, view_yaw)
         targets = self.scene.targets(k)
         truth = view_truth(targets, window)
         with self._lock:
@@ -585,6 +646,8 @@ class SitlVehicle:
             "extra_mavlink_urls": list(c.extra_mavlink_urls),
             "autopilot_only": c.autopilot_only,
             "limits_mode": c.limits_mode,
+            "vehicle_yaw_deg": c.vehicle_yaw_deg,
+            "flight": asdict(c.flight),
             "video_uri": self.video_uri,
             "camera": None
             if self.camera is None

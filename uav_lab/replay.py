@@ -27,6 +27,7 @@ reason, or does not finish, raises :class:`SimulationError`: partial metrics are
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import socket
 import time
@@ -37,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from sitl.flavours import FLAVOUR_NAMES
+from sitl.flight import FlightConfig
 from sitl.ground_station import GCS_STARTS, SimulatedGroundStation, track_command
 from sitl.scene import Scene
 from uav_tracker.controller import Controller, ControllerConfig, ControllerStats
@@ -102,6 +104,10 @@ class ReplayConfig:
     gcs_start: str = "none"
     """``point`` / ``rectangle``: start idle and let the simulated ground station switch tracking on at the
     first frame, pointing at the group; ``none``: track from the first frame (no ground station)."""
+    flight: FlightConfig = field(default_factory=FlightConfig)
+    """How the simulated vehicle flies (:mod:`sitl.flight`); the default still vehicle changes nothing."""
+    vehicle_yaw_deg: float = 0.0
+    """The vehicle's heading at the first frame (where the scene's centre lies)."""
 
     def __post_init__(self) -> None:
         if self.flavour not in FLAVOURS:
@@ -228,6 +234,8 @@ def run_replay(
         initial_pitch_deg=config.initial_pitch_deg,
         initial_yaw_deg=config.initial_yaw_deg,
         max_frames=config.frames,
+        flight=config.flight,
+        vehicle_yaw_deg=config.vehicle_yaw_deg,
     )
     link = MavlinkGimbalLink(
         MavlinkLinkConfig(
@@ -254,6 +262,8 @@ def run_replay(
             "fov_h_deg": config.camera.fov.h_deg,
             "fov_v_deg": config.camera.fov.v_deg,
             "gcs_start": config.gcs_start,
+            "flight": dataclasses.asdict(config.flight),
+            "vehicle_yaw_deg": config.vehicle_yaw_deg,
         }
     )
     session = TrackingSession(link, start=TrackingMode.IDLE, recorder=recorder) if gcs_start else None
@@ -272,9 +282,7 @@ def run_replay(
             camera.start()
             gcs.start()
             gcs_result = _switch_on(gcs, scene, sitl, config)
-            controller = TrackingController(
-                feed, steering, link, config.controller_config(), recorder, session=session
-            )
+            controller = TrackingController(feed, steering, link, config.controller_config(), recorder, session=session)
         else:
             controller = Controller(feed, steering, link, config.controller_config(), recorder)
         recorder.record_run_info({"control_law": controller.run_info()})
@@ -333,6 +341,9 @@ def run_replay(
         "lockstep_timeouts": sitl.lockstep_timeouts,
         "gcs_start": config.gcs_start,
         "gcs_result": gcs_result,
+        "flight": config.flight.mode,
+        "yaw_frame": config.controller_config().yaw_frame,
+        "setpoints_locked": stats.setpoints_locked,
     }
     if isinstance(controller, TrackingController):
         out["slews"] = controller.tracking_stats.slews

@@ -40,6 +40,9 @@ from uav_tracker.types import AngleCommand, AngleLimits, Command, Displacement, 
 ControlMode = Literal["angle", "rate"]
 """The ``--mode`` names: :class:`AngleLaw` and :class:`RateLaw`."""
 CONTROL_MODES: tuple[ControlMode, ...] = ("angle", "rate")
+YawFrame = Literal["auto", "vehicle"]
+"""The ``--yaw-frame`` names: setpoints locked to North when the heading is known, or always vehicle-relative."""
+YAW_FRAMES: tuple[YawFrame, ...] = ("auto", "vehicle")
 
 FULL_CIRCLE_DEG = 360.0 - 0.01
 """Yaw limits at least this wide are the full circle (280 carries float32 radians: +-180 arrives as +-180.000005)."""
@@ -126,12 +129,16 @@ class WindUpGuard:
     :meth:`observe` once per frame with the reported attitude (a report seen before, same
     ``time_boot_ms``, is no news and changes nothing), then :meth:`bound` on the law's setpoint.
     State, so one guard per controller; :meth:`reset` with the smoothing.
+
+    With a ``heading_deg`` (setpoints locked to North while the vehicle turns) the yaw is compared
+    relative to North: a gimbal that holds its direction while the vehicle turns under it follows.
     """
 
     def __init__(self, config: WindUpGuardConfig | None = None) -> None:
         self.config = config or WindUpGuardConfig()
         self._axes = (_Axis("pitch", wrapped=False), _Axis("yaw", wrapped=True))
         self._last_time_ms: int | None = None
+        self._heading_deg = 0.0  # of the latest observe: the yaw's offset to North
 
     @property
     def stuck(self) -> dict[str, int]:
@@ -143,14 +150,19 @@ class WindUpGuard:
             a.reset()
         self._last_time_ms = None
 
-    def observe(self, attitude: GimbalAttitude) -> list[str]:
-        """Update each axis from a reported attitude; returns what changed, as log lines."""
+    def observe(self, attitude: GimbalAttitude, heading_deg: float = 0.0) -> list[str]:
+        """Update each axis from a reported attitude; returns what changed, as log lines.
+
+        ``heading_deg``: the vehicle's heading when the setpoints are locked to North (0: relative to the vehicle).
+        """
         if self._last_time_ms is not None and attitude.time_boot_ms == self._last_time_ms:
             return []
         self._last_time_ms = attitude.time_boot_ms
+        self._heading_deg = heading_deg
         cfg = self.config
         changes: list[str] = []
-        for a, reported in zip(self._axes, (attitude.pitch_deg, attitude.yaw_deg), strict=True):
+        yaw = attitude.yaw_deg if heading_deg == 0.0 else attitude.yaw_deg + heading_deg
+        for a, reported in zip(self._axes, (attitude.pitch_deg, yaw), strict=True):
             if a.last_target is not None and a.last_reported is not None:
                 ahead = a.diff(a.last_target, reported)
                 moved = a.diff(reported, a.last_reported)
@@ -190,7 +202,8 @@ class WindUpGuard:
                 yaw = _place_yaw(limits, base.yaw_deg + yaw_a.stuck * lead_deg)
             else:
                 yaw_a.stuck, yaw_a.count = 0, 0
-        pitch_a.last_target, yaw_a.last_target = pitch, yaw
+        h = self._heading_deg
+        pitch_a.last_target, yaw_a.last_target = pitch, (yaw if h == 0.0 else yaw + h)
         return AngleCommand(pitch_deg=pitch, yaw_deg=yaw)
 
 

@@ -10,7 +10,12 @@ One :meth:`Controller.step` per frame, in lock-step with the source:
    command: setpoint = current attitude + the Eq. 1 delta, clamped to the manager's limits (yaw
    wrapped on a full circle), sent as an angle (:class:`AngleLaw`) or as the rate that reaches it
    (:class:`RateLaw`); the wind-up guard (``wind_up_guard``) holds an axis whose reported attitude
-   no longer follows the setpoint within a bounded lead of it;
+   no longer follows the setpoint within a bounded lead of it. The setpoint is relative to the
+   vehicle's nose, computed from the attitude of the frame's instant; with ``yaw_frame="auto"`` and
+   the vehicle's heading of that instant known (:attr:`GimbalAttitude.vehicle_yaw_deg`) it names that
+   heading, and the link sends it locked to North (YAW_LOCK): the gimbal manager then holds the
+   direction while the vehicle turns, instead of letting the view turn with the vehicle until the
+   next frame's setpoint (a hold keeps the direction of the setpoint it repeats);
 5. ``link.send`` -- exactly one setpoint per frame (a hold re-sends the last setpoint), so a
    lock-step simulator always advances; the link returns what it put on the wire (:class:`Sent`);
 6. the step (with its :class:`StepOutcome`) and its per-stage latencies go to the recorder.
@@ -42,12 +47,14 @@ import numpy as np
 
 from uav_tracker.control import (
     CONTROL_MODES,
+    YAW_FRAMES,
     AngleLaw,
     ControlLaw,
     ControlMode,
     RateLaw,
     WindUpGuard,
     WindUpGuardConfig,
+    YawFrame,
 )
 from uav_tracker.errors import ConfigError, FrameError, ModelError, SourceError
 from uav_tracker.geometry import FieldOfView
@@ -85,10 +92,15 @@ class ControllerConfig:
     record_frames: bool = True
     wind_up_guard: WindUpGuardConfig | None = field(default_factory=WindUpGuardConfig)
     """Hold an axis whose reported attitude stops following the setpoint (None: off)."""
+    yaw_frame: YawFrame = "auto"
+    """``auto``: setpoints locked to North (YAW_LOCK) whenever the link knows the vehicle's heading, so the
+    view holds while the vehicle turns; ``vehicle``: always relative to the vehicle's nose."""
 
     def __post_init__(self) -> None:
         if self.mode not in CONTROL_MODES:
             raise ConfigError(f"controller mode must be 'angle' or 'rate', got {self.mode!r}")
+        if self.yaw_frame not in YAW_FRAMES:
+            raise ConfigError(f"controller yaw_frame must be one of {YAW_FRAMES}, got {self.yaw_frame!r}")
         if self.wma_k < 1:
             raise ConfigError(f"wma_k must be >= 1, got {self.wma_k}")
         for name in ("max_rate_deg_s", "attitude_sync_timeout_s", "read_timeout_s", "nominal_frame_period_s"):
@@ -120,6 +132,8 @@ class ControllerStats:
 
     frames: int = 0
     setpoints_sent: int = 0
+    setpoints_locked: int = 0
+    """Of ``setpoints_sent``: those sent locked to North (the heading known, ``yaw_frame="auto"``)."""
     frames_skipped: int = 0
     """Frames that could not be used: those the source could not decode (``source_skipped``: no step)
     and those the step found unusable (FrameError: a hold was sent)."""
@@ -157,6 +171,20 @@ def _frame_time_s(frame: Frame) -> float | None:
     if sim is not None:
         return int(sim) / 1000.0 if _is_int(sim) else None
     return int(frame.t_ns) / 1e9 if _is_int(frame.t_ns) else None
+
+
+def _with_heading(command: Command, heading_deg: float | None) -> Command:
+    """``command`` naming the vehicle heading it was computed at (None: unchanged, relative to the vehicle)."""
+    if heading_deg is None:
+        return command
+    if isinstance(command, AngleCommand):
+        return dataclasses.replace(command, heading_deg=heading_deg)
+    target = command.target
+    return dataclasses.replace(
+        command,
+        heading_deg=heading_deg,
+        target=None if target is None else dataclasses.replace(target, heading_deg=heading_deg),
+    )
 
 
 def validate_frame(frame: Frame) -> None:
@@ -303,6 +331,8 @@ class Controller:
         angles = rates = None
         if sent is not None:
             self.stats.setpoints_sent += 1
+            if sent.command.heading_deg is not None:
+                self.stats.setpoints_locked += 1
             angles, rates = sent.angles, sent.rates
             if angles is not None and angles.is_finite():
                 self._last_target = angles
@@ -332,27 +362,36 @@ class Controller:
             self.recorder.record_frame(frame.t_ns, frame.index, frame.image)
         return record
 
+    def _heading(self, att: GimbalAttitude) -> float | None:
+        """The heading to lock the setpoint to North with (``yaw_frame``), None: relative to the vehicle."""
+        heading = att.vehicle_yaw_deg
+        if self.config.yaw_frame != "auto" or heading is None or not math.isfinite(heading):
+            return None
+        return heading
+
     def _command_for(self, d: Displacement, att: GimbalAttitude | None, dt_s: float) -> Command | None:
         """The control law's command from where the gimbal points (else the last setpoint), None if unknown."""
         if att is not None:
+            heading = self._heading(att)
             base = AngleCommand(pitch_deg=att.pitch_deg, yaw_deg=att.yaw_deg)
-            for text in self.guard.observe(att) if self.guard is not None else ():
+            guard_heading = 0.0 if heading is None else heading
+            for text in self.guard.observe(att, heading_deg=guard_heading) if self.guard is not None else ():
                 log.warning(text)
                 self.recorder.record_event(time.monotonic_ns(), "warning", text)
         elif self._last_target is not None:
-            base = self._last_target
+            base, heading = self._last_target, self._last_target.heading_deg
         else:
             return None  # nothing known about where the gimbal points yet
-        return self.law.command(d, base, self.link.limits(), dt_s, guard=self.guard)
+        return _with_heading(self.law.command(d, base, self.link.limits(), dt_s, guard=self.guard), heading)
 
     def _hold_command(self, att: GimbalAttitude | None) -> Command | None:
-        """Keep the gimbal where it is going: the last angle setpoint, else the current attitude."""
+        """Keep the gimbal where it is going: the last angle setpoint (in its frame), else the current attitude."""
         target = self._last_target
         if target is None and att is not None:
-            target = AngleCommand(pitch_deg=att.pitch_deg, yaw_deg=att.yaw_deg)
+            target = AngleCommand(pitch_deg=att.pitch_deg, yaw_deg=att.yaw_deg, heading_deg=self._heading(att))
         if target is None:
             return None
-        return self.law.hold(target)
+        return _with_heading(self.law.hold(target), target.heading_deg)
 
     def run_info(self) -> dict[str, Any]:
         """The full control law, for the flight log's ``/run/info`` (call after ``link.connect()``).

@@ -27,12 +27,18 @@ class Frame:
 
 @dataclass(frozen=True, slots=True)
 class GimbalAttitude:
-    """Gimbal attitude in degrees. Pitch positive up, yaw positive right (MAVLink convention)."""
+    """Gimbal attitude in degrees. Pitch positive up, yaw positive right (MAVLink convention).
+
+    ``yaw_deg`` is relative to the vehicle's nose. ``vehicle_yaw_deg`` is the vehicle's heading
+    (clockwise from North) at the same instant when the link knows it (None: it does not), so that
+    ``yaw_deg + vehicle_yaw_deg`` is where the camera looks relative to North.
+    """
 
     pitch_deg: float
     yaw_deg: float
     roll_deg: float = 0.0
     time_boot_ms: int = 0
+    vehicle_yaw_deg: float | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -74,10 +80,17 @@ class Displacement:
 
 @dataclass(frozen=True, slots=True)
 class AngleCommand:
-    """Point the gimbal at absolute angles (degrees; pitch up +, yaw right +, vehicle frame)."""
+    """Point the gimbal at absolute angles (degrees; pitch up +, yaw right +, vehicle frame).
+
+    ``heading_deg``: the vehicle's heading the angles were computed at. A link that can lock the yaw
+    to North then sends ``yaw_deg + heading_deg`` as an earth-frame (YAW_LOCK) setpoint, which the
+    gimbal holds while the vehicle turns; None (or a link without yaw lock): the yaw is relative to
+    the nose and turns with the vehicle.
+    """
 
     pitch_deg: float
     yaw_deg: float
+    heading_deg: float | None = None
 
     def is_finite(self) -> bool:
         """True when both angles are finite numbers."""
@@ -90,11 +103,14 @@ class RateCommand:
 
     ``target`` is the angle setpoint the rates lead to this frame, when known: a protocol that
     cannot carry rates (legacy DO_MOUNT_CONTROL) sends it instead, and the log shows it.
+    ``heading_deg`` as for :class:`AngleCommand`: not None, the yaw rate turns an earth-frame
+    direction (YAW_LOCK) instead of one relative to the vehicle.
     """
 
     pitch_rate_deg_s: float
     yaw_rate_deg_s: float
     target: AngleCommand | None = None
+    heading_deg: float | None = None
 
     def is_finite(self) -> bool:
         """True when both rates are finite numbers."""
@@ -110,9 +126,10 @@ class Sent:
     """What a gimbal link actually put on the wire for one command (after clamping and encoding).
 
     ``command`` may differ from the request: angles clamped to the limits, or a rate request sent
-    as its angle target by a protocol without rates. ``msg_id`` is the MAVLink message or command id
-    that carried it (205 DO_MOUNT_CONTROL, 282 GIMBAL_MANAGER_SET_ATTITUDE, 287
-    GIMBAL_MANAGER_SET_PITCHYAW); 0 for links that are not MAVLink.
+    as its angle target by a protocol without rates. Its ``heading_deg`` is not None only when the
+    setpoint went out locked to North (YAW_LOCK, yaw on the wire ``yaw_deg + heading_deg``).
+    ``msg_id`` is the MAVLink message or command id that carried it (205 DO_MOUNT_CONTROL, 282
+    GIMBAL_MANAGER_SET_ATTITUDE, 287 GIMBAL_MANAGER_SET_PITCHYAW); 0 for links that are not MAVLink.
     """
 
     command: Command

@@ -2,8 +2,16 @@
 
 287, 282, 1000 and 205 are accepted from anyone: 1001 is optional, only stored and reported in
 281. AP reports instance+1 = 1 as ``gimbal_device_id`` in 280/281/283/285, all from the autopilot
-(compid 1). The vehicle hovers with heading 0 (North), so body-frame and earth-frame yaw coincide
-and YAW_LOCK only changes the reported flags.
+(compid 1). YAW_LOCK makes a setpoint's yaw earth-frame (``yaw_is_earth_frame``), held against the
+vehicle's turns by the backend (``MountAngleTarget::get_bf_yaw``); 285 always carries the yaw in the
+vehicle frame: ROLL_LOCK | PITCH_LOCK | YAW_IN_VEHICLE_FRAME, plus YAW_LOCK while the target is
+earth-frame, and ``delta_yaw`` NaN (``AP_Mount_Backend::get_gimbal_device_flags`` and
+``send_gimbal_device_attitude_status``: the servo backend of AP's own SITL has no attitude deltas).
+
+Streams go by group at the SRx / MAVx rates a ground station sets (GCS_MAVLink_Parameters.cpp):
+ATTITUDE in EXTRA1, GLOBAL_POSITION_INT and LOCAL_POSITION_NED in POSITION, 285 in EXTRA3; Copter's own
+defaults are 0 and the ground station asks (MAVProxy one rate for all), so the SITL takes the rates it
+is configured with.
 """
 
 from __future__ import annotations
@@ -58,8 +66,10 @@ class ArduPilotRules(FlavourRules):
     )
     """AP_Mount_Params (degrees, float); the backend clamps every target to them and 280 reports them."""
 
+    earth_frame_status = False
+
     def default_interval_s(self, msg_id: int, configured_rate_hz: float) -> float:
-        """The configured rate (SRx_EXTRA3 for 285)."""
+        """The configured rate (SRx_EXTRA3 for 285, SRx_EXTRA1 for ATTITUDE, SRx_POSITION for the positions)."""
         return 1.0 / configured_rate_hz
 
     def configure(

@@ -6,7 +6,7 @@ limits, non-finite values never reaching the gimbal. A flavour says everything t
 
 * **ids** -- the HEARTBEAT autopilot type, which ``gimbal_device_id`` the manager reports, which
   component sends 283/285 with which id, and the device ids it accepts;
-* **streams** -- the default 281/285 intervals;
+* **streams** -- the default 281/285 and vehicle-telemetry intervals, and the yaw frame of 285;
 * **control gating** -- which setpoints it ignores altogether and which it takes from the primary
   controller only; what DO_GIMBAL_MANAGER_CONFIGURE (1001) means;
 * **quirks** -- how it reads 1000, 287 and 282 (units, NaN, angles-and-rates), its DO_MOUNT_CONTROL
@@ -89,6 +89,9 @@ class FlavourRules(ABC):
     """The default mount limits (intersected with the camera's by the vehicle)."""
     rate_timeout_s: ClassVar[float | None]
     """Rate setpoints stop this long after the last rate command; None: they run until replaced."""
+    earth_frame_status: ClassVar[bool]
+    """In yaw lock, GIMBAL_DEVICE_ATTITUDE_STATUS (285) carries the yaw relative to North (YAW_IN_EARTH_FRAME,
+    ``delta_yaw`` = the vehicle's yaw); False: always relative to the vehicle (YAW_IN_VEHICLE_FRAME)."""
     limit_params: ClassVar[Mapping[str, str]] = MappingProxyType({})
     """Parameter name -> :class:`~uav_tracker.types.AngleLimits` field (deg) that PARAM_SET changes
     at run time (:mod:`sitl.params`); empty: the flavour's limits cannot be set by parameter."""
@@ -96,10 +99,11 @@ class FlavourRules(ABC):
     # --- streams --------------------------------------------------------------------------
     @abstractmethod
     def default_interval_s(self, msg_id: int, configured_rate_hz: float) -> float:
-        """Interval of stream ``msg_id`` (281 or 285) until SET_MESSAGE_INTERVAL changes it.
+        """Interval of stream ``msg_id`` (281, 285, 30, 33 or 32) until SET_MESSAGE_INTERVAL changes it.
 
         ``configured_rate_hz`` is the SITL's configured rate of that stream (``attitude_rate_hz`` /
-        ``status_rate_hz``); a flavour with fixed defaults ignores it.
+        ``status_rate_hz`` / ``vehicle_attitude_rate_hz`` / ``position_rate_hz``); a flavour with fixed
+        defaults ignores it.
         """
 
     # --- control --------------------------------------------------------------------------

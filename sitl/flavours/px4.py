@@ -2,7 +2,14 @@
 
 The gimbal device is a separate component (154): it heartbeats, answers GIMBAL_DEVICE_INFORMATION
 (283) and sends GIMBAL_DEVICE_ATTITUDE_STATUS (285) with ``gimbal_device_id = 0``; the manager
-(compid 1) reports ``gimbal_device_id = 154`` in 280/281. Control is gated: a client must take
+(compid 1) reports ``gimbal_device_id = 154`` in 280/281. PX4 forwards the device's 285 as it is
+(``mavlink_receiver`` publishes it with ``received_from_mavlink`` and the GIMBAL_DEVICE_ATTITUDE_STATUS
+stream skips those), so its frame is the device's: in yaw lock PX4 sends the device
+GIMBAL_DEVICE_SET_ATTITUDE (284) with YAW_LOCK (``output_mavlink.cpp``) and streams it the vehicle's
+attitude (AUTOPILOT_STATE_FOR_GIMBAL_DEVICE, ``mavlink_main.cpp`` MAVLINK_MODE_GIMBAL), and the
+simulated device then reports the direction it holds relative to North: YAW_IN_EARTH_FRAME | YAW_LOCK
+with ``delta_yaw`` = the vehicle's yaw (common.xml GIMBAL_DEVICE_ATTITUDE_STATUS: q_earth =
+q_delta_yaw * q_vehicle); in follow it reports YAW_IN_VEHICLE_FRAME. Control is gated: a client must take
 primary control with DO_GIMBAL_MANAGER_CONFIGURE (1001) before 282 or 1000 do anything.
 DO_MOUNT_CONTROL (205) is not gated by primary control.
 """
@@ -23,17 +30,28 @@ from sitl.messages import (
     MAV_RESULT_ACCEPTED,
     MAV_RESULT_DENIED,
     MAV_RESULT_FAILED,
+    MSG_ATTITUDE,
     MSG_GIMBAL_DEVICE_ATTITUDE_STATUS,
     MSG_GIMBAL_MANAGER_SET_ATTITUDE,
     MSG_GIMBAL_MANAGER_SET_PITCHYAW,
     MSG_GIMBAL_MANAGER_STATUS,
+    MSG_GLOBAL_POSITION_INT,
+    MSG_LOCAL_POSITION_NED,
     DropReason,
     is_finite,
 )
 from uav_tracker.types import AngleLimits
 
-DEFAULT_INTERVALS_S = {MSG_GIMBAL_DEVICE_ATTITUDE_STATUS: 1.0, MSG_GIMBAL_MANAGER_STATUS: 2.0}
-"""285 at 1 Hz and 281 at 0.5 Hz unless SET_MESSAGE_INTERVAL says otherwise."""
+DEFAULT_INTERVALS_S = {
+    MSG_GIMBAL_DEVICE_ATTITUDE_STATUS: 1.0,
+    MSG_GIMBAL_MANAGER_STATUS: 2.0,
+    MSG_ATTITUDE: 1.0 / 15.0,
+    MSG_GLOBAL_POSITION_INT: 1.0 / 5.0,
+    MSG_LOCAL_POSITION_NED: 1.0,
+}
+"""285 at 1 Hz, 281 at 0.5 Hz, ATTITUDE at 15 Hz, GLOBAL_POSITION_INT at 5 Hz and LOCAL_POSITION_NED at 1 Hz
+unless SET_MESSAGE_INTERVAL says otherwise: a normal-mode link (``Mavlink::configure_streams_to_default``,
+MAVLINK_MODE_NORMAL, src/modules/mavlink/mavlink_main.cpp)."""
 
 
 class Px4Rules(FlavourRules):
@@ -60,6 +78,7 @@ class Px4Rules(FlavourRules):
     """PX4's +-90 pitch."""
     rate_timeout_s = None
     """Rate setpoints keep going until replaced."""
+    earth_frame_status = True
 
     def default_interval_s(self, msg_id: int, configured_rate_hz: float) -> float:
         """PX4's own defaults (:data:`DEFAULT_INTERVALS_S`), whatever the SITL was configured with."""

@@ -24,6 +24,8 @@ class SceneSpec:
     ``annotation``: ``auto`` (the loader's: ``single`` for OTB/UAV123 box files and for MOT folders that
     keep one beside gt.txt, :data:`sitl.scenes.otb.SINGLE_TARGET_MARKERS`; ``multi`` otherwise), or
     ``multi`` / ``single`` to declare it. ``fps`` overrides the frame rate of image-folder scenes.
+    ``still_frame``: show that frame of the scene over and over (:class:`~sitl.scenes.held.HeldScene`:
+    the people stand still), ``frames`` times if given, else as many times as the scene has frames.
     """
 
     source: str
@@ -33,8 +35,11 @@ class SceneSpec:
     frames: int | None = None
     annotation: str = "auto"
     fps: float | None = None
+    still_frame: int | None = None
 
     def __post_init__(self) -> None:
+        if self.still_frame is not None and self.still_frame < 0:
+            raise ConfigError(f"still_frame must be a frame index >= 0, got {self.still_frame}")
         if self.annotation not in ANNOTATION_CHOICES:
             raise ConfigError(f"annotation must be one of {ANNOTATION_CHOICES}, got {self.annotation!r}")
         if self.fps is not None and not (math.isfinite(self.fps) and self.fps > 0):
@@ -49,6 +54,10 @@ def open_scene(spec: SceneSpec) -> Scene:
     """
     scene, kind = _open(spec)
     try:
+        if spec.still_frame is not None:
+            from sitl.scenes.held import HeldScene
+
+            scene = HeldScene(scene, spec.still_frame, spec.frames)
         return declare_annotation(scene, kind if spec.annotation == "auto" else spec.annotation)
     except BaseException:
         scene.close()
@@ -62,7 +71,10 @@ def _open(spec: SceneSpec) -> tuple[Scene, str]:
 
         if spec.fps is not None:
             raise ConfigError("--fps applies to image-folder scenes, not to 'synthetic'")
-        cfg = SyntheticConfig(seed=spec.seed, frames=spec.frames or SyntheticConfig().frames)
+        frames = spec.frames or SyntheticConfig().frames
+        if spec.still_frame is not None:  # the held frame must exist; the held scene has the length
+            frames = max(frames, spec.still_frame + 1) if spec.frames is None else spec.still_frame + 1
+        cfg = SyntheticConfig(seed=spec.seed, frames=frames)
         return SyntheticScene(cfg), "multi"
     path = Path(spec.source)
     if not path.exists():

@@ -64,10 +64,14 @@ def test_yaw_lock_setpoints_are_earth_frame_turned_by_the_heading(flavour):
     assert r.setpoint == AngleSetpoint(pytest.approx(-5), pytest.approx(10))  # vehicle frame: as sent
     assert m.last_setpoint_flags == ROLL_PITCH_LOCK | YAW_IN_VEHICLE_FRAME
     r = m.handle(_282(-5, 10, ROLL_PITCH_LOCK | YAW_LOCK), 0, ATT)
-    assert r.setpoint == AngleSetpoint(pytest.approx(-5), pytest.approx(-20))  # earth 10 = body 10 - 30
+    # earth 10 = body 10 - 30, and the gimbal is told to hold 10 from North while the vehicle turns
+    assert r.setpoint == AngleSetpoint(pytest.approx(-5), pytest.approx(-20), pytest.approx(10))
     r = m.handle(_long(1000, -5, -170, NAN, NAN, YAW_LOCK), 0, ATT)  # earth -170 = body 160 (wrapped)
-    assert r.setpoint == AngleSetpoint(-5, pytest.approx(160))
+    assert r.setpoint == AngleSetpoint(-5, pytest.approx(160), -170)
     assert m.last_setpoint_flags == YAW_LOCK
+    # the heading of the moment counts (a moving vehicle's, in the attitude sample), not the configured one
+    r = m.handle(_long(1000, -5, 10, NAN, NAN, YAW_LOCK), 0, AttitudeSample(0.0, 0.0, vehicle_yaw_deg=-50.0))
+    assert r.setpoint == AngleSetpoint(-5, pytest.approx(60), 10)
 
 
 def test_with_heading_0_earth_and_vehicle_frames_agree():
@@ -75,7 +79,7 @@ def test_with_heading_0_earth_and_vehicle_frames_agree():
     m.handle(_long(1001, *CLIENT), 0, ATT)
     for flags in (ROLL_PITCH_LOCK | YAW_LOCK, ROLL_PITCH_LOCK | YAW_IN_VEHICLE_FRAME):
         r = m.handle(_282(-5, 10, flags), 0, ATT)
-        assert r.setpoint == AngleSetpoint(pytest.approx(-5), pytest.approx(10))
+        assert (r.setpoint.pitch_deg, r.setpoint.yaw_deg) == (pytest.approx(-5), pytest.approx(10))
 
 
 @pytest.mark.parametrize("flavour", ["px4", "ardupilot"])

@@ -23,6 +23,8 @@ EPILOG = """examples:
   uav-tracker sitl synthetic --mavlink tcpin:127.0.0.1:5760 --speed 2 --frames 300 --json --log logs/sitl.mcap
   uav-tracker sitl synthetic --mavlink udpout:127.0.0.1:14550 --flavour px4 --signing-key ~/.mavlink.key
   uav-tracker sitl synthetic --mavlink /dev/ttyUSB0:921600     # a serial line (or one end of a pty pair)
+  uav-tracker sitl synthetic --mavlink udpout:127.0.0.1:14550 --flight orbit --radius 25 --altitude 40
+  uav-tracker sitl synthetic --mavlink udpout:127.0.0.1:14550 --still-frame 100 --yaw-rate 30 --yaw-turn 90
 
 then point a client at it, e.g. `uav-tracker run --connect udpin:0.0.0.0:14550 --video http://127.0.0.1:5600/video.mjpg`
 (or MAVSDK: add_any_connection("udpin://0.0.0.0:14550")). The SITL streams frames at the scene's frame
@@ -83,7 +85,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=None,
         help="be only the camera and the ground truth for the autopilot at URL (ArduPilot or PX4 SITL, or "
         "`sitl --no-camera`): render SCENE at the gimbal attitude it reports, serve it at --video (required), "
-        "print the metrics; --flavour, --gimbal and the initial angles are the autopilot's business",
+        "print the metrics; --flavour, --gimbal, the initial angles and --flight are the autopilot's business",
     )
     b.add_argument(
         "--set-limits",
@@ -142,11 +144,13 @@ def main(args: argparse.Namespace) -> int:
 def _sitl_main(args: argparse.Namespace) -> int:
     from sitl.scenes import open_scene
     from sitl.vehicle import SitlConfig, SitlVehicle
-    from uav_lab.cli._scene_args import scene_spec_from_args
+    from uav_lab.cli._scene_args import flight_config_from_args, scene_spec_from_args
     from uav_tracker.geometry.camera import CameraConfig
 
     spec = scene_spec_from_args(args)
     cfg = SitlConfig(
+        flight=flight_config_from_args(args),
+        vehicle_yaw_deg=args.heading,
         mavlink_url=args.mavlink[0],
         extra_mavlink_urls=tuple(args.mavlink[1:]),
         limits=args.limits,
@@ -175,8 +179,8 @@ def _sitl_main(args: argparse.Namespace) -> int:
         sitl.start()
         if not args.json:
             print(
-                f"SITL {cfg.flavour} ({cfg.gimbal} gimbal) on {', '.join(args.mavlink)}: {sitl.frame_count} frames of "
-                f"{getattr(scene, 'name', 'scene')} at {sitl.fps * cfg.speed:.1f} fps"
+                f"SITL {cfg.flavour} ({cfg.gimbal} gimbal, {cfg.flight.mode} vehicle) on {', '.join(args.mavlink)}: "
+                f"{sitl.frame_count} frames of {getattr(scene, 'name', 'scene')} at {sitl.fps * cfg.speed:.1f} fps"
                 + (f", video {sitl.video_uri}" if sitl.video_uri else "")
                 + (", MAVLink2 signing on" if cfg.signing_key_path else ""),
                 flush=True,
@@ -199,6 +203,7 @@ def _sitl_main(args: argparse.Namespace) -> int:
         "interrupted": interrupted.is_set(),
         "flavour": cfg.flavour,
         "gimbal": cfg.gimbal,
+        "flight": cfg.flight.mode,
         "dropped": sitl.dropped(),
     }
     if sitl.error is not None:  # never partial metrics as if complete: a one-line error, exit 2
@@ -238,12 +243,15 @@ def _autopilot_main(args: argparse.Namespace) -> int:
     import logging
 
     from sitl.vehicle import SitlConfig, SitlVehicle
+    from uav_lab.cli._scene_args import flight_config_from_args
 
     if args.video is not None:
         raise ConfigError("--no-camera has no camera to serve: leave out --video (the bridge serves it)")
     if args.scene is not None:
         logging.getLogger(__name__).info("--no-camera: SCENE %s is not rendered", args.scene)
     cfg = SitlConfig(
+        flight=flight_config_from_args(args),
+        vehicle_yaw_deg=args.heading,
         mavlink_url=args.mavlink[0],
         extra_mavlink_urls=tuple(args.mavlink[1:]),
         autopilot_only=True,

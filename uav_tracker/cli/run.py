@@ -71,6 +71,15 @@ def add_controller_arguments(p: argparse.ArgumentParser) -> None:
         default="auto",
         help="gimbal protocol: auto (v2, legacy fallback), v2 only, legacy DO_MOUNT_CONTROL",
     )
+    p.add_argument(
+        "--yaw-frame",
+        choices=("auto", "vehicle"),
+        default="auto",
+        help="auto (default): when the autopilot tells the vehicle's heading (ATTITUDE, or the gimbal's delta_yaw), "
+        "send each setpoint locked to North (GIMBAL_MANAGER_FLAGS_YAW_LOCK, earth frame) so that the view holds "
+        "while the vehicle turns; vehicle: always relative to the vehicle's nose (the view turns with the vehicle "
+        "until the next setpoint). Legacy DO_MOUNT_CONTROL is always vehicle-relative",
+    )
     add_log_arguments(p)
 
 
@@ -88,6 +97,7 @@ def controller_config_from_args(args: argparse.Namespace, fov: FieldOfView) -> C
         dead_band=args.dead_band,
         wma_k=args.wma_k,
         wind_up_guard=None if args.no_wind_up_guard else WindUpGuardConfig(),
+        yaw_frame=getattr(args, "yaw_frame", "auto"),
     )
 
 

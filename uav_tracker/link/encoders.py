@@ -23,7 +23,17 @@ The three protocols (MAVLink gimbal protocol v2, https://mavlink.io/en/services/
   quaternion for a rate setpoint) plus angular velocities; both major managers accept it.
 
 v2 setpoints carry ``ROLL_LOCK | PITCH_LOCK | YAW_IN_VEHICLE_FRAME``: yaw relative to the vehicle's
-nose, as :class:`~uav_tracker.types.AngleCommand` is.
+nose, as :class:`~uav_tracker.types.AngleCommand` is. A command that names the vehicle's heading it
+was computed at (``heading_deg``) goes out locked to North instead: ``ROLL_LOCK | PITCH_LOCK |
+YAW_LOCK | YAW_IN_EARTH_FRAME`` with the yaw ``yaw_deg + heading_deg`` (wrapped into +-180), so the
+gimbal manager holds that direction while the vehicle turns. Both autopilots take the earth frame
+from the YAW_LOCK bit (ArduPilot ``AP_Mount::handle_gimbal_manager_set_pitchyaw`` /
+``_set_attitude``: ``yaw_is_earth_frame``; PX4 ``input_mavlink.cpp``: AngleAbsoluteFrame); the
+YAW_IN_EARTH_FRAME bit says the same to managers that read the newer flags. The angles are clamped
+to the limits in the vehicle frame first (the limits are the mount's). A rate command with a heading
+turns an earth-frame direction (the same flags, the rates as they are). Legacy DO_MOUNT_CONTROL has
+no yaw lock (ArduPilot: "param3: yaw (body-frame, degrees)"): it sends the vehicle-frame yaw and its
+:class:`~uav_tracker.types.Sent` names no heading.
 """
 
 from __future__ import annotations
@@ -43,6 +53,24 @@ _SETPOINT_FLAGS = (
     | wire.GIMBAL_MANAGER_FLAGS_PITCH_LOCK
     | wire.GIMBAL_MANAGER_FLAGS_YAW_IN_VEHICLE_FRAME
 )
+_EARTH_SETPOINT_FLAGS = (
+    wire.GIMBAL_MANAGER_FLAGS_ROLL_LOCK
+    | wire.GIMBAL_MANAGER_FLAGS_PITCH_LOCK
+    | wire.GIMBAL_MANAGER_FLAGS_YAW_LOCK
+    | wire.GIMBAL_MANAGER_FLAGS_YAW_IN_EARTH_FRAME
+)
+
+
+def _wrap180(angle_deg: float) -> float:
+    """``angle_deg`` in [-180, 180); unchanged (bit for bit) when it already is."""
+    if -180.0 <= angle_deg < 180.0:
+        return angle_deg
+    return (angle_deg + 180.0) % 360.0 - 180.0
+
+
+def _heading(value: float | None, locks: bool) -> float | None:
+    """The heading to lock to North with: None unless the protocol can and the value is a finite number."""
+    return value if locks and value is not None and math.isfinite(value) else None
 
 
 @dataclass(frozen=True, kw_only=True, slots=True)
@@ -65,6 +93,8 @@ class SetpointEncoder(ABC):
     """True for the gimbal-manager protocols: take primary control first, yield when another takes it."""
     carries_rates: ClassVar[bool]
     """False: a rate command is sent as its ``target`` angles."""
+    locks_yaw: ClassVar[bool] = False
+    """True: a command with a ``heading_deg`` goes out with its yaw locked to North (YAW_LOCK)."""
 
     def __init__(self, target: SetpointTarget) -> None:
         self.target = target
@@ -78,24 +108,32 @@ class SetpointEncoder(ABC):
             if self.carries_rates:
                 pitch_rate_rad_s = math.radians(_finite_or_zero(command.pitch_rate_deg_s))
                 yaw_rate_rad_s = math.radians(_finite_or_zero(command.yaw_rate_deg_s))
+                heading = _heading(command.heading_deg, self.locks_yaw)
                 sent = RateCommand(
-                    pitch_rate_deg_s=math.degrees(pitch_rate_rad_s), yaw_rate_deg_s=math.degrees(yaw_rate_rad_s)
+                    pitch_rate_deg_s=math.degrees(pitch_rate_rad_s),
+                    yaw_rate_deg_s=math.degrees(yaw_rate_rad_s),
+                    heading_deg=heading,
                 )
-                return self._rate_message(builder, pitch_rate_rad_s, yaw_rate_rad_s), Sent(sent, self.msg_id)
+                flags = _SETPOINT_FLAGS if heading is None else _EARTH_SETPOINT_FLAGS
+                return self._rate_message(builder, pitch_rate_rad_s, yaw_rate_rad_s, flags), Sent(sent, self.msg_id)
             if command.target is None:
                 return None
             command = command.target
         if not (math.isfinite(command.pitch_deg) and math.isfinite(command.yaw_deg)):  # math: no numpy per frame
             return None
         pitch_deg, yaw_deg = limits.clamp(command.pitch_deg, command.yaw_deg)
-        sent = AngleCommand(pitch_deg=pitch_deg, yaw_deg=yaw_deg)
-        return self._angle_message(builder, pitch_deg, yaw_deg), Sent(sent, self.msg_id)
+        heading = _heading(command.heading_deg, self.locks_yaw)
+        sent = AngleCommand(pitch_deg=pitch_deg, yaw_deg=yaw_deg, heading_deg=heading)
+        if heading is None:
+            return self._angle_message(builder, pitch_deg, yaw_deg, _SETPOINT_FLAGS), Sent(sent, self.msg_id)
+        earth_yaw_deg = _wrap180(yaw_deg + heading)
+        return self._angle_message(builder, pitch_deg, earth_yaw_deg, _EARTH_SETPOINT_FLAGS), Sent(sent, self.msg_id)
 
     @abstractmethod
-    def _angle_message(self, builder: Any, pitch_deg: float, yaw_deg: float) -> Any:
-        """The message pointing the gimbal at these (clamped, finite) angles."""
+    def _angle_message(self, builder: Any, pitch_deg: float, yaw_deg: float, flags: int) -> Any:
+        """The message pointing the gimbal at these (clamped, finite) angles, in the frame ``flags`` say."""
 
-    def _rate_message(self, builder: Any, pitch_rate_rad_s: float, yaw_rate_rad_s: float) -> Any:
+    def _rate_message(self, builder: Any, pitch_rate_rad_s: float, yaw_rate_rad_s: float, flags: int) -> Any:
         """The message turning the gimbal at these (finite) rates; only when ``carries_rates``."""
         raise NotImplementedError(f"{self.protocol} carries no rate setpoints")
 
@@ -111,7 +149,7 @@ class MountControlEncoder(SetpointEncoder):
     needs_primary_control = False
     carries_rates = False
 
-    def _angle_message(self, builder: Any, pitch_deg: float, yaw_deg: float) -> Any:
+    def _angle_message(self, builder: Any, pitch_deg: float, yaw_deg: float, flags: int) -> Any:
         t = self.target
         return builder.command_long_encode(
             t.system_id,
@@ -135,17 +173,18 @@ class PitchYawEncoder(SetpointEncoder):
     protocol = "v2-287"
     needs_primary_control = True
     carries_rates = True
+    locks_yaw = True
 
-    def _angle_message(self, builder: Any, pitch_deg: float, yaw_deg: float) -> Any:
-        return self._message(builder, math.radians(pitch_deg), math.radians(yaw_deg), _NAN, _NAN)
+    def _angle_message(self, builder: Any, pitch_deg: float, yaw_deg: float, flags: int) -> Any:
+        return self._message(builder, flags, math.radians(pitch_deg), math.radians(yaw_deg), _NAN, _NAN)
 
-    def _rate_message(self, builder: Any, pitch_rate_rad_s: float, yaw_rate_rad_s: float) -> Any:
-        return self._message(builder, _NAN, _NAN, pitch_rate_rad_s, yaw_rate_rad_s)
+    def _rate_message(self, builder: Any, pitch_rate_rad_s: float, yaw_rate_rad_s: float, flags: int) -> Any:
+        return self._message(builder, flags, _NAN, _NAN, pitch_rate_rad_s, yaw_rate_rad_s)
 
-    def _message(self, builder: Any, pitch: float, yaw: float, pitch_rate: float, yaw_rate: float) -> Any:
+    def _message(self, builder: Any, flags: int, pitch: float, yaw: float, pitch_rate: float, yaw_rate: float) -> Any:
         t = self.target
         return builder.gimbal_manager_set_pitchyaw_encode(
-            t.system_id, t.component_id, _SETPOINT_FLAGS, t.gimbal_device_id, pitch, yaw, pitch_rate, yaw_rate
+            t.system_id, t.component_id, flags, t.gimbal_device_id, pitch, yaw, pitch_rate, yaw_rate
         )
 
 
@@ -156,19 +195,22 @@ class AttitudeEncoder(SetpointEncoder):
     protocol = "v2-282"
     needs_primary_control = True
     carries_rates = True
+    locks_yaw = True
 
-    def _angle_message(self, builder: Any, pitch_deg: float, yaw_deg: float) -> Any:
+    def _angle_message(self, builder: Any, pitch_deg: float, yaw_deg: float, flags: int) -> Any:
         q = quaternion_from_euler_deg(0.0, pitch_deg, yaw_deg)
-        return self._message(builder, list(q.wxyz()), _NAN, _NAN, _NAN)
+        return self._message(builder, flags, list(q.wxyz()), _NAN, _NAN, _NAN)
 
-    def _rate_message(self, builder: Any, pitch_rate_rad_s: float, yaw_rate_rad_s: float) -> Any:
+    def _rate_message(self, builder: Any, pitch_rate_rad_s: float, yaw_rate_rad_s: float, flags: int) -> Any:
         # roll rate 0 (roll is locked), q NaN: "no attitude setpoint, follow the rates"
-        return self._message(builder, [_NAN, _NAN, _NAN, _NAN], 0.0, pitch_rate_rad_s, yaw_rate_rad_s)
+        return self._message(builder, flags, [_NAN, _NAN, _NAN, _NAN], 0.0, pitch_rate_rad_s, yaw_rate_rad_s)
 
-    def _message(self, builder: Any, q: list[float], roll_rate: float, pitch_rate: float, yaw_rate: float) -> Any:
+    def _message(
+        self, builder: Any, flags: int, q: list[float], roll_rate: float, pitch_rate: float, yaw_rate: float
+    ) -> Any:
         t = self.target
         return builder.gimbal_manager_set_attitude_encode(
-            t.system_id, t.component_id, _SETPOINT_FLAGS, t.gimbal_device_id, q, roll_rate, pitch_rate, yaw_rate
+            t.system_id, t.component_id, flags, t.gimbal_device_id, q, roll_rate, pitch_rate, yaw_rate
         )
 
 

@@ -27,6 +27,15 @@
   reason, or (``protocol="auto"``) the legacy fallback;
 * takes control information (281) only from the gimbal manager it talks to (its sysid and compid)
   and attitudes (285) only from that manager or its gimbal device, never from any other sender;
+* knows the vehicle's heading: every attitude it hands out names the vehicle's yaw at that instant
+  (:attr:`GimbalAttitude.vehicle_yaw_deg`) when it can tell -- from the autopilot's ATTITUDE stream
+  (extrapolated with its yaw rate to the 285's ``time_boot_ms`` when the two are at most
+  :data:`HEADING_MAX_AGE_MS` apart, as they are on one autopilot clock; the latest as it is otherwise),
+  or else from the 285's own ``delta_yaw``. A 285 whose yaw is relative to North
+  (YAW_IN_EARTH_FRAME, or YAW_LOCK without either frame flag: common.xml GIMBAL_DEVICE_ATTITUDE_STATUS)
+  is turned into the vehicle frame with it (kept as it is, with a one-time warning, while the
+  heading is unknown). PX4 streams ATTITUDE at 15 Hz on a normal link, ArduPilot at its SRx_EXTRA1 rate;
+  the link does not ask for it;
 * releases control (1001 with -3) on :meth:`disconnect`;
 * idle (``control_on_connect=False``, :meth:`release_control`): the link finds the autopilot and
   its gimbal, streams the attitude and heartbeats, but is IDLE -- it sends no setpoint and holds
@@ -78,6 +87,24 @@ REBOOT_BACKSTEP_MS = 1000
 """GIMBAL_MANAGER_STATUS.time_boot_ms going back by more than this: the autopilot rebooted."""
 GIMBAL_COMPIDS = frozenset({154, 171, 172, 173, 174, 175})
 """MAV_COMP_ID_GIMBAL, GIMBAL2..6: where a MAVLink gimbal device sends its 285 from."""
+HEADING_MAX_AGE_MS = 200
+"""An ATTITUDE at most this far (autopilot clock) from a 285 gives the heading at the 285's instant."""
+
+
+def _wrap180(angle_deg: float) -> float:
+    """``angle_deg`` in [-180, 180); unchanged (bit for bit) when it already is."""
+    if -180.0 <= angle_deg < 180.0:
+        return angle_deg
+    return (angle_deg + 180.0) % 360.0 - 180.0
+
+
+def yaw_is_earth_frame(flags: int) -> bool:
+    """Whether a 285's yaw is relative to North (common.xml: the frame flags, else YAW_LOCK for older senders)."""
+    if flags & wire.GIMBAL_DEVICE_FLAGS_YAW_IN_VEHICLE_FRAME:
+        return False
+    if flags & wire.GIMBAL_DEVICE_FLAGS_YAW_IN_EARTH_FRAME:
+        return True
+    return bool(flags & wire.GIMBAL_DEVICE_FLAGS_YAW_LOCK)
 
 
 @dataclass
@@ -140,6 +167,8 @@ class MavlinkGimbalLink(GimbalLink):
         self._last_reclaim = -math.inf  # monotonic time the latest reclaim started
         self._status_boot_ms: int | None = None  # time_boot_ms of the manager's latest 281
         self._autopilot_signed = False
+        self._vehicle_yaw: tuple[int, float, float] | None = None  # ATTITUDE: (time_boot_ms, yaw deg, deg/s)
+        self._warned_earth_frame = False
         self._releasing = False  # disconnect() is releasing control
         self._gated = True  # the manager drops setpoints unless we hold primary control
         self._last_read_error = ""
@@ -550,6 +579,8 @@ class MavlinkGimbalLink(GimbalLink):
         msg_id = msg.get_msgId()
         if mtype == "GIMBAL_DEVICE_ATTITUDE_STATUS":
             self._on_attitude(msg, src)
+        elif mtype == "ATTITUDE" and src == ap:
+            self._on_vehicle_attitude(msg)
         elif mtype == "COMMAND_ACK":
             self._on_ack(msg)
         elif mtype == "GIMBAL_MANAGER_STATUS":
@@ -599,9 +630,48 @@ class MavlinkGimbalLink(GimbalLink):
         if not all(math.isfinite(v) for v in q):
             return
         roll, pitch, yaw = euler_deg_from_quaternion(q)
-        att = GimbalAttitude(pitch_deg=pitch, yaw_deg=yaw, roll_deg=roll, time_boot_ms=int(msg.time_boot_ms))
+        flags = int(getattr(msg, "flags", 0) or 0)
+        boot_ms = int(msg.time_boot_ms)
         with self._cond:
-            self._attitude = att
+            heading = self._heading_at(boot_ms, msg, flags)
+            if yaw_is_earth_frame(flags):
+                if heading is not None:
+                    yaw = _wrap180(yaw - heading)
+                elif not self._warned_earth_frame:
+                    self._warned_earth_frame = True
+                    self._event(
+                        "warning",
+                        "the gimbal reports its yaw relative to North but the vehicle's heading is unknown "
+                        "(no ATTITUDE, no delta_yaw): taking it as relative to the vehicle",
+                    )
+            self._attitude = GimbalAttitude(
+                pitch_deg=pitch, yaw_deg=yaw, roll_deg=roll, time_boot_ms=boot_ms, vehicle_yaw_deg=heading
+            )
+
+    def _on_vehicle_attitude(self, msg: Any) -> None:
+        yaw, rate = float(msg.yaw), float(msg.yawspeed)
+        if not math.isfinite(yaw):
+            return
+        rate_deg_s = math.degrees(rate) if math.isfinite(rate) else 0.0
+        with self._cond:
+            self._vehicle_yaw = (int(msg.time_boot_ms), math.degrees(yaw), rate_deg_s)
+
+    def _heading_at(self, boot_ms: int, status: Any, flags: int) -> float | None:
+        """The vehicle's heading at a 285's ``time_boot_ms`` (caller holds ``_cond``); None when unknown."""
+        vehicle = self._vehicle_yaw
+        if vehicle is not None:
+            t_ms, yaw, rate = vehicle
+            dt_ms = boot_ms - t_ms
+            if dt_ms == 0 or rate == 0.0:
+                return _wrap180(yaw)
+            if abs(dt_ms) <= HEADING_MAX_AGE_MS:
+                return _wrap180(yaw + rate * dt_ms / 1000.0)
+            return _wrap180(yaw)
+        delta = float(getattr(status, "delta_yaw", math.nan))
+        framed = flags & (wire.GIMBAL_DEVICE_FLAGS_YAW_IN_VEHICLE_FRAME | wire.GIMBAL_DEVICE_FLAGS_YAW_IN_EARTH_FRAME)
+        if framed and math.isfinite(delta):  # delta_yaw counts only with a frame flag (common.xml)
+            return _wrap180(math.degrees(delta))
+        return None
 
     def _on_ack(self, msg: Any) -> None:
         if msg.target_system not in (0, self.config.system_id) or msg.target_component not in (
