@@ -132,3 +132,93 @@ def test_mavsdk_gimbal_v2(flavour):
         sitl.stop()
     assert found["list"]
     assert math.isfinite(sitl.attitude.pitch_deg)
+
+
+def _wrap(deg: float) -> float:
+    return (deg + 180.0) % 360.0 - 180.0
+
+
+async def _moving_scenario(flavour: str, port: int, sitl: SitlVehicle) -> dict[str, object]:
+    """MAVSDK against an orbiting vehicle: listed, and both yaw modes point the gimbal as they say."""
+    found: dict[str, object] = {}
+    cfg = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
+    async with Mavsdk(cfg) as mavsdk:
+        await mavsdk.add_any_connection(f"udpin://127.0.0.1:{port}")
+        system = await mavsdk.first_autopilot(timeout_s=15.0)
+        assert system is not None, "MAVSDK found no autopilot"
+        gimbal = GimbalAsync(system)
+        try:
+            glist = await _until(gimbal.gimbal_list, lambda gl: len(gl.gimbals) > 0, 15.0, "gimbal listed")
+            item = glist.gimbals[0]
+            assert item.gimbal_device_id == (154 if flavour == "px4" else 1)
+            gid = item.gimbal_id
+            await gimbal.take_control(gid, ControlMode.PRIMARY)
+            await _until(
+                lambda: gimbal.get_control_status(gid),
+                lambda cs: cs.control_mode == ControlMode.PRIMARY,
+                10.0,
+                "primary control",
+            )
+
+            # YAW_LOCK (1000 with GIMBAL_MANAGER_FLAGS_YAW_LOCK): 20 deg from North, whatever the vehicle does
+            await gimbal.set_angles(gid, 0.0, -10.0, 20.0, GimbalMode.YAW_LOCK, SendMode.ONCE)
+            await _until(
+                lambda: gimbal.get_attitude(gid),
+                lambda a: (
+                    near(a.euler_angle_north.yaw_deg, 20.0, 0.5) and near(a.euler_angle_north.pitch_deg, -10, 0.3)
+                ),
+                10.0,
+                "north yaw reaches the locked setpoint",
+            )
+            assert sitl.manager.yaw_lock and sitl.gimbal.yaw_locked
+            heading0 = sitl.pose().yaw_deg
+            att = await _until(
+                lambda: gimbal.get_attitude(gid),
+                lambda a: abs(_wrap(sitl.pose().yaw_deg - heading0)) > 20.0,
+                15.0,
+                "the vehicle turns 20 deg",
+            )
+            assert near(att.euler_angle_north.yaw_deg, 20.0, 1.5), att.euler_angle_north.__dict__
+            assert near(_wrap(att.euler_angle_forward.yaw_deg + sitl.pose().yaw_deg), 20.0, 2.5)
+            found["lock"] = (heading0, sitl.pose().yaw_deg, att.euler_angle_north.yaw_deg)
+
+            # YAW_FOLLOW (STREAM: 282 without YAW_LOCK): relative to the nose, the view turns with the vehicle
+            await gimbal.set_angles(gid, 0.0, 5.0, -7.0, GimbalMode.YAW_FOLLOW, SendMode.STREAM)
+            await _until(
+                lambda: gimbal.get_attitude(gid),
+                lambda a: near(a.euler_angle_forward.yaw_deg, -7.0, 0.2) and not sitl.manager.yaw_lock,
+                10.0,
+                "forward yaw follows the setpoint",
+            )
+            north0 = (await gimbal.get_attitude(gid)).euler_angle_north.yaw_deg
+            att = await _until(
+                lambda: gimbal.get_attitude(gid),
+                lambda a: abs(_wrap(a.euler_angle_north.yaw_deg - north0)) > 10.0,
+                15.0,
+                "the view turns with the vehicle",
+            )
+            assert near(att.euler_angle_forward.yaw_deg, -7.0, 0.3)
+            await gimbal.release_control(gid)
+        finally:
+            gimbal.destroy()
+    return found
+
+
+@pytest.mark.parametrize("flavour", ["ardupilot", "px4"])
+def test_mavsdk_lists_and_points_the_gimbal_while_the_vehicle_orbits(flavour):
+    from sitl.flight import FlightConfig
+
+    port = free_udp_port()
+    cfg = SitlConfig(
+        mavlink_url=f"udpout:127.0.0.1:{port}",
+        flavour=flavour,
+        lockstep=False,
+        flight=FlightConfig(mode="orbit", radius_m=20.0, speed_m_s=5.0),  # the nose turns 14 deg/s
+    )
+    sitl = SitlVehicle(TexturedScene(frames=10_000), cfg)
+    sitl.start()
+    try:
+        found = asyncio.run(asyncio.wait_for(_moving_scenario(flavour, port, sitl), timeout=90))
+    finally:
+        sitl.stop()
+    assert found["lock"]
