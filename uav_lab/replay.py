@@ -342,6 +342,8 @@ def run_replay(
         "gcs_start": config.gcs_start,
         "gcs_result": gcs_result,
         "flight": config.flight.mode,
+        "flight_yaw": config.flight.yaw_mode,
+        "vehicle_moves": config.flight.moves,
         "yaw_frame": config.controller_config().yaw_frame,
         "setpoints_locked": stats.setpoints_locked,
     }

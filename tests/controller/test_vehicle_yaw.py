@@ -92,7 +92,8 @@ def test_replay_cli_flies_the_vehicle(capsys):
     assert out["frames"] == 30 and out["monitoring_time"] >= 95.0
     assert cli_main([*args, "--flight", "orbit", "--radius", "25", "--altitude", "40"]) == 0
     table = capsys.readouterr().out
-    assert "vehicle          orbit (setpoints auto)" in table and "monitoring time" in table
+    assert "vehicle          orbit, yaw centre (setpoints auto: 30 of 30 locked to North)" in table
+    assert "monitoring time" in table
     assert cli_main([*args, "--flight", "orbit", "--yaw", "course", "--altitude", "80"]) == 2
     assert "altitude_m=80" in capsys.readouterr().err
 

@@ -56,45 +56,28 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--methods", default=DEFAULT_METHODS, help=f"comma-separated (default {DEFAULT_METHODS})")
     p.add_argument("--scenes", default=DEFAULT_SCENES, help=f"comma-separated (default {DEFAULT_SCENES})")
-    p.add_argument(
-        "--still",
-        action="append",
-        default=None,
-        metavar="SPEC",
-        help="Table 2 window source, PATH[@START:END] or synthetic:SEED:FRAMES (repeatable)",
-    )
+    p.add_argument("--still", action="append", default=None, metavar="SPEC",
+                   help="Table 2 window source, PATH[@START:END] or synthetic:SEED:FRAMES (repeatable)")
     p.add_argument("--out", type=Path, default=Path("reports/eval"), help="output folder (default reports/eval)")
     p.add_argument("--tables", default="2,3,4", help="which tables (default 2,3,4)")
     p.add_argument("--gimbals", default="ideal,realistic", help="gimbal models for Table 3 (default ideal,realistic)")
     p.add_argument("--flavour", default="ardupilot", help="autopilot flavour of the SITL (default ardupilot)")
     p.add_argument("--frames", type=int, default=None, help="at most N frames per closed-loop run (default: all)")
-    p.add_argument(
-        "--jobs",
-        type=int,
-        default=os.cpu_count() or 1,
-        help=f"parallel worker processes (default: the CPU count, {os.cpu_count()})",
-    )
-    p.add_argument(
-        "--data-root",
-        type=Path,
-        default=None,
-        help="where S2L2 and TUD live (default $UAV_TRACKER_DATA or ../shared/data)",
-    )
+    p.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                   help=f"parallel worker processes (default: the CPU count, {os.cpu_count()})")
+    p.add_argument("--data-root", type=Path, default=None,
+                   help="where S2L2 and TUD live (default $UAV_TRACKER_DATA or ../shared/data)")
     p.add_argument("--model", default=None, help="C3Net ONNX model (default: the shipped models/c3net.onnx)")
-    p.add_argument(
-        "--yolo-dir",
-        default=str(repo.parent / "shared" / "models" / "yolov3-tiny"),
-        help="folder with yolov3-tiny.cfg + yolov3-tiny.weights (default ../shared/models/yolov3-tiny)",
-    )
+    p.add_argument("--yolo-dir", default=str(repo.parent / "shared" / "models" / "yolov3-tiny"),
+                   help="folder with yolov3-tiny.cfg + yolov3-tiny.weights (default ../shared/models/yolov3-tiny)")
     p.add_argument("--yolo-cfg", default=None, help="YOLOv3-tiny cfg file (overrides --yolo-dir's)")
     p.add_argument("--pdn-model", default=None, help="PDN ONNX file (default: the shipped models/pdn.onnx)")
     p.add_argument("--yolo-weights", default=None, help="YOLOv3-tiny weights file (overrides --yolo-dir's)")
     p.add_argument("--windows", type=int, default=4, help="Table 2: random windows per frame (default 4)")
     p.add_argument("--stride", type=int, default=2, help="Table 2: every Nth frame (default 2)")
     p.add_argument("--computing-frames", type=int, default=40, help="Table 4: distinct frames (default 40)")
-    p.add_argument(
-        "--computing-iters", type=int, default=120, help="Table 4: timed calls per thread count (default 120)"
-    )
+    p.add_argument("--computing-iters", type=int, default=120,
+                   help="Table 4: timed calls per thread count (default 120)")
     p.add_argument("--computing-warmup", type=int, default=10, help="Table 4: untimed calls first (default 10)")
     p.add_argument("--no-figures", action="store_true", help="tables only")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
@@ -122,13 +105,8 @@ def settings_from_args(args: argparse.Namespace) -> EvalSettings:
         frames=args.frames,
         tables=tables,
         jobs=args.jobs,
-        method_settings=MethodSettings(
-            model=args.model,
-            yolo_dir=args.yolo_dir,
-            yolo_cfg=args.yolo_cfg,
-            yolo_weights=args.yolo_weights,
-            pdn_model=args.pdn_model,
-        ),
+        method_settings=MethodSettings(model=args.model, yolo_dir=args.yolo_dir, yolo_cfg=args.yolo_cfg,
+                                       yolo_weights=args.yolo_weights, pdn_model=args.pdn_model),
         windows_per_frame=args.windows,
         still_stride=args.stride,
         computing_frames=args.computing_frames,

@@ -18,10 +18,7 @@ IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".bmp")
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "explain",
-        help="explain a C3Net prediction (Grad-CAM, activity map)",
-        description=__doc__,
-        epilog=EPILOG,
+        "explain", help="explain a C3Net prediction (Grad-CAM, activity map)", description=__doc__, epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.epilog = EPILOG + "\nSCENE may also be an image file (.jpg/.png/.bmp).\n" + SCENE_HELP
@@ -44,10 +41,8 @@ def _explain(args: argparse.Namespace) -> int:
     image, label, title = _input(args)
     e = explain(ck.model, image, block=args.block, label=label)
     save_explanation_png(e, args.out, title=title)
-    print(
-        f"wrote {args.out}: predicted ({e.prediction[0]:+.3f}, {e.prediction[1]:+.3f})"
-        + ("" if label is None else f", truth ({label[0]:+.3f}, {label[1]:+.3f})")
-    )
+    print(f"wrote {args.out}: predicted ({e.prediction[0]:+.3f}, {e.prediction[1]:+.3f})"
+          + ("" if label is None else f", truth ({label[0]:+.3f}, {label[1]:+.3f})"))
     return 0
 
 

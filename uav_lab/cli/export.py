@@ -14,20 +14,13 @@ EPILOG = """examples:
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "export",
-        help="export a checkpoint to ONNX and check parity",
-        description=__doc__,
-        epilog=EPILOG,
+        "export", help="export a checkpoint to ONNX and check parity", description=__doc__, epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("checkpoint", type=Path, help="C3Net checkpoint (.pt) written by 'uav-tracker train'")
     p.add_argument("--out", type=Path, required=True, help="ONNX file to write")
-    p.add_argument(
-        "--frames",
-        type=Path,
-        default=None,
-        help="folder of real images (or a MOT folder) for the parity check on real frames",
-    )
+    p.add_argument("--frames", type=Path, default=None,
+                   help="folder of real images (or a MOT folder) for the parity check on real frames")
     p.add_argument("--count", type=int, default=8, help="number of real frames to compare (default 8)")
     p.add_argument("--tolerance", type=float, default=1e-4, help="max abs diff allowed (default 1e-4)")
     p.add_argument("--json", action="store_true", help="print the parity report as JSON")
@@ -48,17 +41,14 @@ def _real_frames(folder: Path | None, count: int) -> list:
 def _export(args: argparse.Namespace) -> int:
     from uav_tracker.model.export import export_checkpoint
 
-    report = export_checkpoint(
-        args.checkpoint, args.out, real_frames=_real_frames(args.frames, args.count), tolerance=args.tolerance
-    )
+    report = export_checkpoint(args.checkpoint, args.out, real_frames=_real_frames(args.frames, args.count),
+                               tolerance=args.tolerance)
     if args.json:
         print(json.dumps(report.as_dict()))
     else:
         real = "n/a" if report.real_max_abs_diff is None else f"{report.real_max_abs_diff:.2e}"
         print(f"wrote {args.out} ({args.out.stat().st_size} bytes)")
-        print(
-            f"parity torch vs onnxruntime: random frames ({report.random_frames}) max |diff| "
-            f"{report.random_max_abs_diff:.2e}; real frames ({report.real_frames}) max |diff| {real}; "
-            f"tolerance {report.tolerance:.0e}: {'OK' if report.ok else 'FAILED'}"
-        )
+        print(f"parity torch vs onnxruntime: random frames ({report.random_frames}) max |diff| "
+              f"{report.random_max_abs_diff:.2e}; real frames ({report.real_frames}) max |diff| {real}; "
+              f"tolerance {report.tolerance:.0e}: {'OK' if report.ok else 'FAILED'}")
     return 0

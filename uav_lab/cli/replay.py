@@ -21,7 +21,7 @@ EPILOG = """examples:
   uav-tracker replay synthetic --protocol legacy --log logs/replay.mcap
   uav-tracker replay ../shared/data/UAV123/person11 --fps 10 --gimbal realistic   # single-target metrics
   uav-tracker replay synthetic --initial-yaw 20 --gcs-start rectangle   # the ground station switches tracking on
-  uav-tracker replay synthetic --still-frame 100 --frames 60 --yaw-rate 30 --yaw-turn 90   # the vehicle turns
+  uav-tracker replay synthetic --still-frame 50 --frames 60 --yaw-rate -30 --yaw-turn 90  # people still, vehicle turns
   uav-tracker replay synthetic --flight orbit --radius 30 --flavour px4 --yaw-frame vehicle # no yaw lock
 """
 
@@ -62,11 +62,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="steering: c3net (default), hog / tinyyolo / pdn (detector + SORT baselines), oracle (true centroid; "
         "on a single-target scene the labelled target) or static (camera never moves)",
     )
-    p.add_argument(
-        "--yolo-dir",
-        default=str(DEFAULT_YOLO_DIR),
-        help="tinyyolo: folder with yolov3-tiny.cfg + yolov3-tiny.weights (default: ../shared/models)",
-    )
+    p.add_argument("--yolo-dir", default=str(DEFAULT_YOLO_DIR),
+                   help="tinyyolo: folder with yolov3-tiny.cfg + yolov3-tiny.weights (default: ../shared/models)")
     p.add_argument("--pdn-model", type=Path, default=None, help="pdn: the PDN ONNX file (default models/pdn.onnx)")
     add_controller_arguments(p)
     p.add_argument(
@@ -105,9 +102,8 @@ def main(args: argparse.Namespace) -> int:
     )
     from uav_tracker.perception.methods import DetectorMethodConfig
 
-    detectors = DetectorMethodConfig(
-        yolo_dir=Path(args.yolo_dir), **({"pdn_model": args.pdn_model} if args.pdn_model else {})
-    )
+    detectors = DetectorMethodConfig(yolo_dir=Path(args.yolo_dir),
+                                     **({"pdn_model": args.pdn_model} if args.pdn_model else {}))
     factory = steering_factory(
         args.method, model=args.model, backend=args.backend, threads=args.threads, detectors=detectors
     )
@@ -133,13 +129,14 @@ def main(args: argparse.Namespace) -> int:
         return 0
     print(f"scene            {getattr(scene, 'name', args.scene if hasattr(args, 'scene') else '?')}")
     print(f"method           {result['method']} ({result['flavour']}, {result['gimbal']} gimbal, {result['protocol']})")
-    if result["flight"] != "still":
-        print(f"vehicle          {result['flight']} (setpoints {result['yaw_frame']})")
-    if result["gcs_start"] != "none":
+    if result["vehicle_moves"]:
         print(
-            f"started by       the ground station ({result['gcs_start']}): {result.get('slews', 0)} slew, "
-            f"{result.get('slew_steps', 0)} frames slewing"
+            f"vehicle          {result['flight']}, yaw {result['flight_yaw']} (setpoints {result['yaw_frame']}: "
+            f"{result['setpoints_locked']} of {result['setpoints_sent']} locked to North)"
         )
+    if result["gcs_start"] != "none":
+        print(f"started by       the ground station ({result['gcs_start']}): {result.get('slews', 0)} slew, "
+              f"{result.get('slew_steps', 0)} frames slewing")
     for line in metric_lines(result):
         print(line)
     bad = result["bad_frames"]

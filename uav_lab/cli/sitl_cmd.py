@@ -24,7 +24,7 @@ EPILOG = """examples:
   uav-tracker sitl synthetic --mavlink udpout:127.0.0.1:14550 --flavour px4 --signing-key ~/.mavlink.key
   uav-tracker sitl synthetic --mavlink /dev/ttyUSB0:921600     # a serial line (or one end of a pty pair)
   uav-tracker sitl synthetic --mavlink udpout:127.0.0.1:14550 --flight orbit --radius 25 --altitude 40
-  uav-tracker sitl synthetic --mavlink udpout:127.0.0.1:14550 --still-frame 100 --yaw-rate 30 --yaw-turn 90
+  uav-tracker sitl synthetic --mavlink udpout:127.0.0.1:14550 --still-frame 50 --yaw-rate -30 --yaw-turn 90
 
 then point a client at it, e.g. `uav-tracker run --connect udpin:0.0.0.0:14550 --video http://127.0.0.1:5600/video.mjpg`
 (or MAVSDK: add_any_connection("udpin://0.0.0.0:14550")). The SITL streams frames at the scene's frame

@@ -22,27 +22,15 @@ EVAL_EPILOG = """examples:
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "train",
-        help="train C3Net on scenes / datasets",
-        description=__doc__,
-        epilog=TRAIN_EPILOG,
+        "train", help="train C3Net on scenes / datasets", description=__doc__, epilog=TRAIN_EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument(
-        "--data",
-        action="append",
-        required=True,
-        metavar="SPEC",
-        help="training source: MOT folder[@START:END], synthetic[:SEED[:FRAMES]] or DATASET_DIR[@SPLIT] (repeatable)",
-    )
+    p.add_argument("--data", action="append", required=True, metavar="SPEC",
+                   help="training source: MOT folder[@START:END], synthetic[:SEED[:FRAMES]] or DATASET_DIR[@SPLIT] "
+                        "(repeatable)")
     p.add_argument("--val", action="append", default=[], metavar="SPEC", help="validation source (same forms)")
-    p.add_argument(
-        "--plates",
-        action="append",
-        default=[],
-        metavar="SPEC",
-        help="scene used only for its clean plate (empty background), repeatable",
-    )
+    p.add_argument("--plates", action="append", default=[], metavar="SPEC",
+                   help="scene used only for its clean plate (empty background), repeatable")
     p.add_argument("--out", type=Path, required=True, help="output folder (last.pt, best.pt, history, curves.png)")
     p.add_argument("--epochs", type=int, default=20, help="number of epochs (default 20)")
     p.add_argument("--batch", type=int, default=32, help="batch size per process (default 32)")
@@ -51,72 +39,42 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--samples-per-epoch", type=int, default=3200, help="windows per epoch (default 3200)")
     p.add_argument("--val-samples", type=int, default=400, help="fixed validation windows (default 400)")
     p.add_argument("--device", default="cpu", help="cpu or cuda (default cpu)")
-    p.add_argument(
-        "--precision",
-        choices=("auto", "bf16", "fp32"),
-        default="auto",
-        help="CPU training step: bf16 autocast or fp32; auto = bf16 only where the CPU has native bf16 "
-        "(emulated bf16 is ~10x slower)",
-    )
+    p.add_argument("--precision", choices=("auto", "bf16", "fp32"), default="auto",
+                   help="CPU training step: bf16 autocast or fp32; auto = bf16 only where the CPU has native bf16 "
+                        "(emulated bf16 is ~10x slower)")
     p.add_argument("--workers", type=int, default=1, help="data loader processes (default 1)")
     p.add_argument("--resume", action="store_true", help="continue from OUT/last.pt")
-    p.add_argument(
-        "--init",
-        type=Path,
-        default=None,
-        metavar="CHECKPOINT",
-        help="start from these .pt weights (weights only; ignored when --resume finds OUT/last.pt)",
-    )
+    p.add_argument("--init", type=Path, default=None, metavar="CHECKPOINT",
+                   help="start from these .pt weights (weights only; ignored when --resume finds OUT/last.pt)")
     p.add_argument("--max-steps", type=int, default=None, help="stop each epoch after N steps (smoke tests)")
     p.add_argument("--empty-fraction", type=float, default=0.3, help="share of empty windows (default 0.3)")
-    p.add_argument(
-        "--paste-fraction",
-        type=float,
-        default=0.3,
-        help="share of non-empty windows made by copy-paste onto clean plates (default 0.3)",
-    )
+    p.add_argument("--paste-fraction", type=float, default=0.3,
+                   help="share of non-empty windows made by copy-paste onto clean plates (default 0.3)")
     p.add_argument("--no-copy-paste", action="store_true", help="disable copy-paste augmentation")
-    p.add_argument(
-        "--fixed-share",
-        type=float,
-        default=None,
-        help="share of samples from dataset folders (e.g. mined hard negatives) beside scenes "
-        "(default: a folder counts as one more real source)",
-    )
-    p.add_argument(
-        "--presence",
-        action="store_true",
-        help="add the presence output (P(a target is visible), BCE beside the Euclidean loss); with "
-        "--init from a two-output model the presence head starts fresh",
-    )
+    p.add_argument("--fixed-share", type=float, default=None,
+                   help="share of samples from dataset folders (e.g. mined hard negatives) beside scenes "
+                        "(default: a folder counts as one more real source)")
+    p.add_argument("--presence", action="store_true",
+                   help="add the presence output (P(a target is visible), BCE beside the Euclidean loss); with "
+                        "--init from a two-output model the presence head starts fresh")
     p.add_argument("--presence-weight", type=float, default=0.2, help="weight of the presence BCE (default 0.2)")
-    p.add_argument(
-        "--plateau-patience",
-        type=int,
-        default=2,
-        help="epochs without a better validation loss before the learning rate halves (default 2); "
-        "it never stops training",
-    )
+    p.add_argument("--plateau-patience", type=int, default=2,
+                   help="epochs without a better validation loss before the learning rate halves (default 2); "
+                        "it never stops training")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_train)
 
     m = sub.add_parser(
-        "mine-negatives",
-        help="hard negatives: the empty plate windows a model fires on, as a dataset folder",
+        "mine-negatives", help="hard negatives: the empty plate windows a model fires on, as a dataset folder",
         description="Draw many empty windows of the sources' clean plates, score them with the model (largest "
-        "|output|) and keep the worst as a dataset folder for `uav-tracker train --data DIR`.",
+                    "|output|) and keep the worst as a dataset folder for `uav-tracker train --data DIR`.",
         epilog="example:\n  uav-tracker mine-negatives models/c3net.onnx --data ../shared/data/PETS2009/S2L2@0:290 "
-        "--data synthetic:1:150 --plates ../shared/data/MOT15/TUD-Stadtmitte --out runs/hard-negatives",
+               "--data synthetic:1:150 --plates ../shared/data/MOT15/TUD-Stadtmitte --out runs/hard-negatives",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     m.add_argument("model", nargs="?", default=None, help="model .onnx (default: the shipped models/c3net.onnx)")
-    m.add_argument(
-        "--data",
-        action="append",
-        required=True,
-        metavar="SPEC",
-        help="scene whose clean plate is mined: MOT folder[@START:END] or synthetic[:SEED[:FRAMES]]",
-    )
+    m.add_argument("--data", action="append", required=True, metavar="SPEC",
+                   help="scene whose clean plate is mined: MOT folder[@START:END] or synthetic[:SEED[:FRAMES]]")
     m.add_argument("--plates", action="append", default=[], metavar="SPEC", help="more plates (repeatable)")
     m.add_argument("--out", type=Path, required=True, help="dataset folder to write (images/, labels.csv)")
     m.add_argument("--candidates", type=int, default=20000, help="empty windows to score (default 20000)")
@@ -127,31 +85,18 @@ def register(sub: argparse._SubParsersAction) -> None:
     m.set_defaults(func=_mine)
 
     e = sub.add_parser(
-        "evaluate",
-        help="still-image error table of a model (paper Table 2)",
-        description=__doc__,
-        epilog=EVAL_EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        "evaluate", help="still-image error table of a model (paper Table 2)", description=__doc__,
+        epilog=EVAL_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     e.add_argument("model", nargs="?", default=None, help="model .onnx or .pt (default: the shipped models/c3net.onnx)")
-    e.add_argument(
-        "--data",
-        action="append",
-        required=True,
-        metavar="SPEC",
-        help="scene to evaluate: MOT folder[@START:END] or synthetic[:SEED[:FRAMES]] (repeatable)",
-    )
+    e.add_argument("--data", action="append", required=True, metavar="SPEC",
+                   help="scene to evaluate: MOT folder[@START:END] or synthetic[:SEED[:FRAMES]] (repeatable)")
     e.add_argument("--windows", type=int, default=4, help="random camera windows per frame (default 4)")
     e.add_argument("--stride", type=int, default=2, help="use every N-th frame (default 2)")
     e.add_argument("--seed", type=int, default=123, help="seed of the window positions (default 123)")
     e.add_argument("--json", action="store_true", help="print JSON instead of the table")
-    e.add_argument(
-        "--calibration",
-        type=Path,
-        default=None,
-        metavar="PNG",
-        help="write the presence output's calibration plot (models with a presence output)",
-    )
+    e.add_argument("--calibration", type=Path, default=None, metavar="PNG",
+                   help="write the presence output's calibration plot (models with a presence output)")
     e.set_defaults(func=_evaluate)
 
 
@@ -166,27 +111,15 @@ def _train(args: argparse.Namespace) -> int:
         data=tuple(parse_data_spec(s) for s in args.data),
         val=tuple(parse_data_spec(s) for s in args.val),
         plates=tuple(parse_data_spec(s) for s in args.plates),
-        out=args.out,
-        epochs=args.epochs,
-        batch=args.batch,
-        lr=args.lr,
-        seed=args.seed,
-        samples_per_epoch=args.samples_per_epoch,
-        val_samples=args.val_samples,
-        device=args.device,
+        out=args.out, epochs=args.epochs, batch=args.batch, lr=args.lr, seed=args.seed,
+        samples_per_epoch=args.samples_per_epoch, val_samples=args.val_samples, device=args.device,
         bf16=None if args.precision == "auto" else args.precision == "bf16",
-        workers=args.workers,
-        resume=args.resume,
-        init=args.init,
-        max_steps=args.max_steps,
-        copy_paste=not args.no_copy_paste,
-        progress=not args.no_progress,
-        model=C3NetConfig(presence=args.presence),
-        presence_weight=args.presence_weight,
+        workers=args.workers, resume=args.resume, init=args.init, max_steps=args.max_steps,
+        copy_paste=not args.no_copy_paste, progress=not args.no_progress,
+        model=C3NetConfig(presence=args.presence), presence_weight=args.presence_weight,
         plateau_patience=args.plateau_patience,
         sampler=SamplerConfig(
-            category_weights=(empty, rest * 3 / 7, rest * 4 / 7),
-            paste_fraction=args.paste_fraction,
+            category_weights=(empty, rest * 3 / 7, rest * 4 / 7), paste_fraction=args.paste_fraction,
             fixed_share=args.fixed_share,
         ),
     )
@@ -207,23 +140,10 @@ def _mine(args: argparse.Namespace) -> int:
     specs = [parse_data_spec(s) for s in args.data]
     plates = [parse_data_spec(s) for s in args.plates]
     bundle = build_sampler(specs, config=SamplerConfig(augment=True), copy_paste=False, extra_plates=plates)
-    found, scores = mine(
-        predictor.predict_batch,
-        bundle.sampler,
-        candidates=args.candidates,
-        threshold=args.threshold,
-        keep=args.keep,
-        seed=args.seed,
-        progress=not args.no_progress,
-    )
-    meta = {
-        "model": str(predictor.path),
-        "model_hash": predictor.model_hash,
-        "data": args.data,
-        "plates": args.plates,
-        "threshold": args.threshold,
-        "seed": args.seed,
-    }
+    found, scores = mine(predictor.predict_batch, bundle.sampler, candidates=args.candidates,
+                         threshold=args.threshold, keep=args.keep, seed=args.seed, progress=not args.no_progress)
+    meta = {"model": str(predictor.path), "model_hash": predictor.model_hash, "data": args.data, "plates": args.plates,
+            "threshold": args.threshold, "seed": args.seed}
     write_dataset(args.out, found, scores, meta)
     print(json.dumps({"kept": len(found), "scored": len(scores), "p99": float(np.percentile(scores, 99))}))
     return 0

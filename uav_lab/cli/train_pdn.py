@@ -16,30 +16,14 @@ EPILOG = """examples:
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "train-pdn",
-        help="train the PDN detector baseline (PDN + KF)",
-        description=__doc__,
-        epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    p.add_argument(
-        "--data",
-        action="append",
-        required=True,
-        metavar="SPEC",
-        help="training scene with boxes: MOT folder[@START:END] or synthetic[:SEED[:FRAMES]] (repeatable)",
-    )
-    p.add_argument(
-        "--val", action="append", default=[], metavar="SPEC", help="validation scene (best.pt = highest AP@0.5 on it)"
-    )
-    p.add_argument(
-        "--plates",
-        action="append",
-        default=[],
-        metavar="SPEC",
-        help="scene used only for its clean plate (empty background), repeatable",
-    )
+    p = sub.add_parser("train-pdn", help="train the PDN detector baseline (PDN + KF)", description=__doc__,
+                       epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--data", action="append", required=True, metavar="SPEC",
+                   help="training scene with boxes: MOT folder[@START:END] or synthetic[:SEED[:FRAMES]] (repeatable)")
+    p.add_argument("--val", action="append", default=[], metavar="SPEC",
+                   help="validation scene (best.pt = highest AP@0.5 on it)")
+    p.add_argument("--plates", action="append", default=[], metavar="SPEC",
+                   help="scene used only for its clean plate (empty background), repeatable")
     p.add_argument("--out", type=Path, required=True, help="output folder (last.pt, best.pt, history.json, pdn.onnx)")
     p.add_argument("--epochs", type=int, default=20, help="number of epochs (default 20; the LR schedule spans them)")
     p.add_argument("--batch", type=int, default=32, help="batch size (default 32)")
@@ -54,13 +38,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_train)
 
-    a = sub.add_parser(
-        "pdn-ap",
-        help="COCO AP of a detector (pdn, hog, tinyyolo) on labelled windows",
-        description=__doc__,
-        epilog=EPILOG,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    a = sub.add_parser("pdn-ap", help="COCO AP of a detector (pdn, hog, tinyyolo) on labelled windows",
+                       description=__doc__, epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     a.add_argument("model", nargs="?", type=Path, default=None, help="PDN .onnx (default: models/pdn.onnx)")
     a.add_argument("--detector", choices=("pdn", "hog", "tinyyolo"), default="pdn", help="which detector (default pdn)")
     a.add_argument("--yolo-dir", type=Path, default=None, help="YOLOv3-tiny folder (for --detector tinyyolo)")
@@ -75,20 +54,10 @@ def _train(args: argparse.Namespace) -> int:
     from uav_lab.training.data import parse_data_spec
 
     cfg = PdnTrainConfig(
-        data=tuple(parse_data_spec(s) for s in args.data),
-        val=tuple(parse_data_spec(s) for s in args.val),
-        plates=tuple(parse_data_spec(s) for s in args.plates),
-        out=args.out,
-        epochs=args.epochs,
-        batch=args.batch,
-        lr=args.lr,
-        seed=args.seed,
-        samples_per_epoch=args.samples_per_epoch,
-        val_samples=args.val_samples,
-        workers=args.workers,
-        threads=args.threads,
-        resume=args.resume,
-        max_steps=args.max_steps,
+        data=tuple(parse_data_spec(s) for s in args.data), val=tuple(parse_data_spec(s) for s in args.val),
+        plates=tuple(parse_data_spec(s) for s in args.plates), out=args.out, epochs=args.epochs, batch=args.batch,
+        lr=args.lr, seed=args.seed, samples_per_epoch=args.samples_per_epoch, val_samples=args.val_samples,
+        workers=args.workers, threads=args.threads, resume=args.resume, max_steps=args.max_steps,
         progress=not args.no_progress,
     )
     print(json.dumps(train_pdn(cfg), default=str))
@@ -99,16 +68,7 @@ def _ap(args: argparse.Namespace) -> int:
     from uav_lab.pdn.evaluate import detector_ap
     from uav_lab.training.data import parse_data_spec
 
-    rows = [
-        detector_ap(
-            args.detector,
-            parse_data_spec(s),
-            windows=args.windows,
-            seed=args.seed,
-            model=args.model,
-            yolo_dir=args.yolo_dir,
-        )
-        for s in args.data
-    ]
+    rows = [detector_ap(args.detector, parse_data_spec(s), windows=args.windows, seed=args.seed, model=args.model,
+                        yolo_dir=args.yolo_dir) for s in args.data]
     print(json.dumps(rows, indent=1))
     return 0
