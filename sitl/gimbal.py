@@ -4,7 +4,9 @@
 a rate setpoint moves the angle by ``rate * dt`` per step.
 
 ``realistic``: commands take effect after ``latency_s``; the angle follows its target with a
-first-order lag (time constant ``tau_s``) whose speed is limited to ``max_rate_deg_s``.
+first-order lag (time constant ``tau_s``) whose speed is limited to ``max_rate_deg_s``. Under yaw
+lock the lag is the view's: the gimbal turns back against the vehicle's turn at once (a stabilised
+gimbal measures it) and only the commanded changes lag.
 
 ``limits`` are what the manager clamps its targets to; ``travel`` (default: the limits) is where
 the gimbal physically stops. A manager that reports wider limits than the gimbal can turn (an
@@ -294,10 +296,19 @@ class GimbalModel:
         vmax = self.params.max_rate_deg_s
         n = max(1, math.ceil(dt / max(min(tau / 4.0, 0.005), 1e-4))) if tau > 0 else 1
         h = dt / n
-        locked = self._earth_yaw is not None and self._rate is None
+        locked = self._earth_yaw is not None
+        heading = self.heading_deg(self._t_s) if locked else 0.0
         for i in range(n):
-            if locked:  # the lock's target moves with the heading within the step
-                self._target_yaw = self._locked_yaw(self._t_s + (i + 1) * h)
+            if locked:
+                # the stabiliser turns back against the vehicle's turn at once (it measures it); only the
+                # commanded change lags. An angle lock's target moves with the heading within the step.
+                t_i = self._t_s + (i + 1) * h
+                now = self.heading_deg(t_i)
+                if now != heading:
+                    self._yaw -= wrap180(now - heading)
+                    heading = now
+                if self._rate is None:
+                    self._target_yaw = self._locked_yaw(t_i)
             for axis in ("pitch", "yaw"):
                 pos = getattr(self, f"_{axis}")
                 err = getattr(self, f"_target_{axis}") - pos

@@ -58,18 +58,22 @@ def test_the_people_stay_in_view_while_the_vehicle_yaws_90_degrees(flavour, meth
 
 
 @pytest.mark.parametrize("flavour", ["ardupilot", "px4"])
-def test_with_the_realistic_gimbal_the_oracle_keeps_them_too(flavour):
-    still = _run(flavour, "oracle", gimbal="realistic")
-    turning = _run(flavour, "oracle", TURN, gimbal="realistic")
+@pytest.mark.parametrize("method", ["c3net", "oracle"])
+def test_with_the_realistic_gimbal_they_stay_in_view_too(flavour, method):
+    """The lag, latency and slew limit act on what the gimbal is told; it stabilises against the turn at once."""
+    still = _run(flavour, method, gimbal="realistic")
+    turning = _run(flavour, method, TURN, gimbal="realistic")
     assert turning["monitoring_time"] >= 95.0
     assert turning["avg_targets_in_fov"] >= 0.95 * still["avg_targets_in_fov"]
+    assert turning["avg_centroid_distance_px"] <= still["avg_centroid_distance_px"] + 5.0
 
 
 @pytest.mark.parametrize("flavour", ["ardupilot", "px4"])
-def test_a_camera_that_is_not_steered_turns_with_the_vehicle_unless_the_yaw_is_locked(flavour):
-    still = _run(flavour, "static")
-    follow = _run(flavour, "static", TURN, yaw_frame="vehicle")
-    locked = _run(flavour, "static", TURN)
+@pytest.mark.parametrize("gimbal", ["ideal", "realistic"])
+def test_a_camera_that_is_not_steered_turns_with_the_vehicle_unless_the_yaw_is_locked(flavour, gimbal):
+    still = _run(flavour, "static", gimbal=gimbal)
+    follow = _run(flavour, "static", TURN, yaw_frame="vehicle", gimbal=gimbal)
+    locked = _run(flavour, "static", TURN, gimbal=gimbal)
     assert follow["setpoints_locked"] == 0 and follow["monitoring_time"] < 50.0  # the group left the view
     assert locked["monitoring_time"] == still["monitoring_time"] == 100.0
     assert locked["avg_targets_in_fov"] == still["avg_targets_in_fov"]

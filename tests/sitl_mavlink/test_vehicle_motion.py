@@ -51,12 +51,22 @@ def test_the_lock_stops_at_the_limits_and_comes_back_when_the_vehicle_turns_back
     assert g.yaw_deg == pytest.approx(-20.0)  # the earth-frame target was kept
 
 
-def test_the_realistic_gimbal_follows_the_lock_with_its_lag():
+def test_the_realistic_gimbal_stabilises_against_the_turn_at_once_and_lags_only_what_it_is_told():
     g = GimbalModel(mode="realistic", limits=FULL, params=GimbalParams(latency_s=0.0), heading_deg=_turning)
     g.command(AngleSetpoint(0.0, 0.0, yaw_earth_deg=0.0), t_s=0.0)
-    g.step(2.0)
-    lag = g.yaw_deg - (-60.0)
-    assert 0.0 < lag < 30.0 * 0.08 * 1.5  # a first-order lag behind a ramp: about rate x tau
+    for k in range(1, 21):
+        g.step(k * 0.1)
+        assert g.yaw_deg + _turning(k * 0.1) == pytest.approx(0.0, abs=1e-6)  # the view holds while turning
+    g.command(AngleSetpoint(0.0, -50.0, yaw_earth_deg=10.0), t_s=2.0)  # 10 from North: a 10 deg step of the view
+    g.step(2.05)
+    view = g.yaw_deg + _turning(2.05)
+    assert 0.0 < view < 10.0  # on its way, lagging
+    g.step(3.0)
+    assert g.yaw_deg + _turning(3.0) == pytest.approx(10.0, abs=0.01)
+    follow = GimbalModel(mode="realistic", limits=FULL, params=GimbalParams(latency_s=0.0), heading_deg=_turning)
+    follow.command(AngleSetpoint(0.0, 0.0), t_s=0.0)
+    follow.step(2.0)
+    assert follow.yaw_deg == 0.0  # relative to the nose: nothing to stabilise
 
 
 def test_an_earth_frame_rate_turns_the_view_not_the_gimbal_relative_to_the_vehicle():
