@@ -24,6 +24,8 @@ EPILOG = """examples:
   uav-tracker replay synthetic-stranding --method oracle --compare-on-lost   # hold vs home vs scan
   uav-tracker replay aerial --frames 200                    # the procedural aerial world: hover, orbit, transit
   uav-tracker replay aerial-orbit:3:300:20 --method oracle  # orbit, seed 3, 300 frames, 20 m up
+  uav-tracker replay synthetic --still-frame 50 --frames 60 --yaw-rate -30 --yaw-turn 90  # people still, vehicle turns
+  uav-tracker replay synthetic --flight orbit --radius 30 --flavour px4 --yaw-frame vehicle # no yaw lock
 """
 
 
@@ -90,11 +92,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def main(args: argparse.Namespace) -> int:
     from sitl.scenes import open_scene
+    from uav_lab.cli._scene_args import flight_config_from_args
     from uav_lab.replay import ReplayConfig, json_keys, run_replay, steering_factory
     from uav_tracker.geometry.camera import CameraConfig
 
     camera = CameraConfig(fov_h_deg=args.fov_h)
     config = ReplayConfig(
+        flight=flight_config_from_args(args),
+        vehicle_yaw_deg=args.heading,
         flavour=args.flavour,
         gimbal=args.gimbal,
         protocol=args.protocol,
@@ -139,6 +144,11 @@ def main(args: argparse.Namespace) -> int:
         return 0
     print(f"scene            {getattr(scene, 'name', args.scene if hasattr(args, 'scene') else '?')}")
     print(f"method           {result['method']} ({result['flavour']}, {result['gimbal']} gimbal, {result['protocol']})")
+    if result["vehicle_moves"]:
+        print(
+            f"vehicle          {result['flight']}, yaw {result['flight_yaw']} (setpoints {result['yaw_frame']}: "
+            f"{result['setpoints_locked']} of {result['setpoints_sent']} locked to North)"
+        )
     if result["gcs_start"] != "none":
         print(f"started by       the ground station ({result['gcs_start']}): {result.get('slews', 0)} slew, "
               f"{result.get('slew_steps', 0)} frames slewing")
