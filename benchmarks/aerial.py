@@ -1,4 +1,6 @@
-"""Closed loop on recorded aerial video (UAV123): C3Net vs the oracle vs a static camera.
+"""Closed loop on aerial scenes: recorded drone video (UAV123) and the procedural aerial world.
+
+C3Net vs the oracle vs a static camera.
 
 Every run is a real replay (SITL + controller over UDP on 127.0.0.1, lock-step) from the scene
 centre, for each UAV123 sequence x gimbal (ideal, realistic) x method (c3net, oracle, static). The
@@ -7,8 +9,12 @@ target's metrics only: kept in FoV (% of the frames it is annotated in, > 50 % o
 and its mean distance from the image centre (px, over the frames it is in view). The issue's target
 for C3Net (issue 12): in FoV >= static and within 5 points of the oracle; distance <= 1.3x the oracle's.
 
+The generated scenes (``--generated``, default hover, orbit and transit over the procedural park,
+200 frames each, 30 m up) need no data; they are multi-target, so their table has the paper's three
+metrics (targets in FoV, monitoring time, centroid distance).
+
 Writes a markdown table (default benchmarks/aerial.md) and prints it. Data: $UAV_TRACKER_DATA or
-../shared/data; a sequence that is not there is skipped (no data at all: nothing is written, exit 0).
+../shared/data; a UAV123 sequence that is not there is skipped (the generated rows are still measured).
 
     python benchmarks/aerial.py                                   # person11 + group1_1, full length
     python benchmarks/aerial.py --scenes person11 --frames 60 --out /tmp/aerial.md
@@ -32,6 +38,7 @@ from uav_lab.replay import ReplayConfig, run_replay, steering_factory  # noqa: E
 
 DATA = Path(os.environ.get("UAV_TRACKER_DATA", REPO.parent / "shared" / "data"))
 SCENES = ("person11", "group1_1")
+GENERATED = ("aerial-hover:0:200", "aerial-orbit:0:200", "aerial-transit:0:200")
 UAV123_FPS = 10.0
 """The shared UAV123 folders are the 10 fps release (PROVENANCE.md); their MOT folders carry no seqinfo.ini."""
 IN_FOV_MARGIN_PCT = 5.0
@@ -109,6 +116,8 @@ def main() -> int:
     p.add_argument("--model", default=None, help="C3Net model (default: models/c3net.onnx)")
     p.add_argument("--out", default=str(REPO / "benchmarks" / "aerial.md"), help="markdown output file")
     p.add_argument("--json-out", default=None, help="also write the raw results as JSON")
+    p.add_argument("--generated", nargs="*", default=list(GENERATED),
+                   help=f"procedural aerial scenes, multi-target (default {' '.join(GENERATED)}; none: skip)")
     args = p.parse_args()
     logging.basicConfig(level=logging.WARNING)
     log = logging.getLogger("aerial")
@@ -118,7 +127,7 @@ def main() -> int:
         if not _is_sequence(path):
             log.warning("skipping %s: %s not found", name, path)
     found = [(name, path) for name, path in found if _is_sequence(path)]
-    if not found:
+    if not found and not args.generated:
         log.warning("no UAV123 data under %s: nothing measured, %s left as it is", DATA, args.out)
         return 0
 
@@ -149,7 +158,18 @@ def main() -> int:
                             name, gimbal, flavour, method, _fmt(r["target_in_fov_pct"], ".1f"),
                             _fmt(r["target_distance_px"], ".1f"), r["frames"], r["fps"],
                         )
-    lines = [
+    generated: list[dict] = []
+    for spec in args.generated:
+        with open_scene(SceneSpec(source=spec)) as scene:
+            for gimbal in args.gimbals:
+                for method in args.methods:
+                    r = run_replay(scene, ReplayConfig(gimbal=gimbal, frames=scene.frame_count), factories[method])
+                    r["scene"] = spec
+                    generated.append(r)
+                    log.warning("%s %s %s: targets %.2f, monitoring %.1f %%, distance %s px", spec, gimbal, method,
+                                r["avg_targets_in_fov"], r["monitoring_time"],
+                                _fmt(r["avg_centroid_distance_px"], ".1f"))
+    lines = [] if not rows else [
         "# Closed loop on recorded aerial video (UAV123)",
         "",
         f"`python benchmarks/aerial.py` — real replays (SITL + controller over UDP on 127.0.0.1, lock-step) at "
@@ -172,7 +192,7 @@ def main() -> int:
             f"{_fmt(r['target_in_fov_pct'], '.1f')} | {_fmt(r['target_distance_px'], '.1f')} | {r['frames']} | "
             f"{r['fps']:.0f} |"
         )
-    lines += [
+    lines += [] if not rows else [
         "",
         f"Issue 12's target for C3Net: in FoV >= static and >= oracle - {IN_FOV_MARGIN_PCT:g}; "
         f"distance <= {DISTANCE_RATIO}x the oracle's.",
@@ -182,6 +202,26 @@ def main() -> int:
         "Open loop (what C3Net looks at on these frames, `uav-tracker explain`): "
         "[`benchmarks/aerial_explain.md`](aerial_explain.md).",
         "",
+    ]
+    if generated:
+        lines += [
+            "# Closed loop on the procedural aerial world (generated, multi-target)",
+            "",
+            "`aerial-PATH:SEED:FRAMES`: a gimbal camera on a vehicle flying 30 m over the generated park (hover with "
+            "drift, orbit, transit), each view the perspective projection of the ground; ArduPilot flavour; every "
+            "method from the mount's look-down home. Cells: targets in FoV / monitoring % / centroid distance px.",
+            "",
+            "| scene | gimbal | " + " | ".join(args.methods) + " |",
+            "|---|---|" + "---|" * len(args.methods),
+        ]
+        for spec in args.generated:
+            for gimbal in args.gimbals:
+                by = {r["method"]: r for r in generated if r["scene"] == spec and r["gimbal"] == gimbal}
+                cells = [f"{by[m]['avg_targets_in_fov']:.2f} / {by[m]['monitoring_time']:.1f} / "
+                         f"{_fmt(by[m]['avg_centroid_distance_px'], '.1f')}" for m in args.methods]
+                lines.append(f"| {spec} | {gimbal} | " + " | ".join(cells) + " |")
+        lines.append("")
+    lines += [
         f"Total wall time {time.perf_counter() - t_start:.0f} s.",
         "",
     ]

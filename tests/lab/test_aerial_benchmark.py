@@ -13,9 +13,10 @@ REPO = Path(__file__).resolve().parents[2]
 SCRIPT = REPO / "benchmarks" / "aerial.py"
 
 
-def _run(data: Path, out: Path) -> subprocess.CompletedProcess[str]:
+def _run(data: Path, out: Path, generated: tuple[str, ...] = ()) -> subprocess.CompletedProcess[str]:
     env = {**os.environ, "UAV_TRACKER_DATA": str(data), "PYTHONPATH": str(REPO)}
-    args = ["--scenes", "person11", "--methods", "oracle", "static", "--gimbals", "ideal", "--flavours", "px4"]
+    args = ["--scenes", "person11", "--methods", "oracle", "static", "--gimbals", "ideal", "--flavours", "px4",
+            "--generated", *generated]
     return subprocess.run([sys.executable, str(SCRIPT), *args, "--out", str(out)], env=env, capture_output=True,
                           text=True, timeout=240, check=False)
 
@@ -36,3 +37,14 @@ def test_no_data_skips_cleanly(tmp_path: Path) -> None:
     done = _run(tmp_path / "nothing", out)
     assert done.returncode == 0 and not out.exists()
     assert "skipping person11" in done.stderr
+
+
+def test_generated_aerial_scenes_get_the_multi_target_table_without_any_data(tmp_path: Path) -> None:
+    out = tmp_path / "aerial.md"
+    done = _run(tmp_path / "nothing", out, generated=("aerial-orbit:0:12",))
+    assert done.returncode == 0, done.stderr
+    text = out.read_text()
+    assert "# Closed loop on the procedural aerial world" in text and "UAV123)" not in text
+    row = next(line for line in text.splitlines() if line.startswith("| aerial-orbit:0:12 | ideal |"))
+    oracle, static = (float(c.split("/")[1]) for c in row.strip("|").split("|")[2:4])
+    assert oracle == 100.0 and 0.0 <= static <= 100.0  # monitoring % per method
