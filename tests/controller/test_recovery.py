@@ -38,7 +38,7 @@ class PresenceModel:
 
 
 SEEN = Displacement(0.1, 0.1, presence=0.9)  # a target right of and below the centre
-EMPTY = Displacement(0.05, 0.0, presence=0.1)  # what a network may output on an empty view
+EMPTY = Displacement(0.05, 0.0, presence=0.02)  # what a network may output on an empty view
 BACK = Displacement(0.2, 0.0, presence=0.95)
 
 
@@ -82,7 +82,7 @@ def test_home_slews_back_at_the_capped_rate_after_lost_after_seconds_then_resume
     assert st[45:] == [S.TRACKING] * 5
     assert records[45].commanded_yaw_deg == pytest.approx(0.2 * 30.0)
     assert records[45].smoothed_x == pytest.approx(0.2)
-    assert [r.presence for r in records[43:46]] == [0.1, 0.1, 0.95]
+    assert [r.presence for r in records[43:46]] == [0.02, 0.02, 0.95]
     assert ctl.stats.recovery.episodes == 1 and ctl.stats.recovery.recovered == 1
     changes = [m for m in rec.messages() if m.startswith("recovery:")]
     assert [m.split(" (")[0] for m in changes] == [
@@ -159,7 +159,7 @@ def test_the_status_line_shows_presence_and_the_recovery_state():
     records, ctl, link = run([SEEN] * 2 + [EMPTY] * 12, 14, lost_after_s=0.5)
     buf = io.StringIO()
     StatusLine(link, stream=buf, interval_s=0.0)(records[-1], ctl.stats)
-    assert "target 0.10 home" in buf.getvalue() or "target 0.10 homing" in buf.getvalue()
+    assert "target 0.02 home" in buf.getvalue() or "target 0.02 homing" in buf.getvalue()
     buf = io.StringIO()
     none, ctl2, link2 = run([Displacement(0.0, 0.0)], 2)
     StatusLine(link2, stream=buf, interval_s=0.0)(none[-1], ctl2.stats)
