@@ -2,17 +2,10 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import pytest
-
-REPO_ROOT = Path(__file__).resolve().parents[1]
-
-
-def data_root() -> Path:
-    env = os.environ.get("UAV_TRACKER_DATA")
-    return Path(env) if env else REPO_ROOT.parent / "shared" / "data"
+from data_kit import data_root
 
 
 def _sequence(rel: str) -> Path:

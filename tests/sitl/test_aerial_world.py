@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import data_root
+from data_kit import data_root
 
 from sitl.scenes import SceneSpec, open_scene
 from sitl.scenes.aerial import AerialConfig, AerialScene
