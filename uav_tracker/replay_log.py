@@ -27,6 +27,7 @@ from uav_tracker.geometry import FieldOfView, displacement_to_angles_deg, vertic
 from uav_tracker.log import topics
 from uav_tracker.log.reader import LogReader
 from uav_tracker.recording import StepRecord
+from uav_tracker.recovery import RecoveryState
 from uav_tracker.types import Displacement
 
 logger = logging.getLogger(__name__)
@@ -150,7 +151,8 @@ def replay_log(config: ReplayLogConfig) -> ReplayLogResult:
     wma = WeightedMovingAverage(k=config.wma_k)
     raw_dx, raw_dy, wma_dx, wma_dy, pitch_d, yaw_d = [], [], [], [], [], []
     agree_p = agree_y = 0
-    replayed = bad = filled = no_output = 0
+    replayed = bad = filled = no_output = recovering = 0
+    steering_states = {RecoveryState.TRACKING, RecoveryState.INACTIVE, RecoveryState.MISSING}
 
     def predict(m: Any) -> Displacement | None:
         img = cv2.imdecode(np.frombuffer(m.decode().get("data", b""), dtype=np.uint8), cv2.IMREAD_COLOR)
@@ -160,6 +162,12 @@ def replay_log(config: ReplayLogConfig) -> ReplayLogResult:
     # history right with the recorded raw output, so the smoothed values stay comparable.
     for idx in sorted(steps):
         rec = steps[idx]
+        if rec.recovery_state not in steering_states:
+            # Lost-target recovery was steering (hold / home / scan), not the model; the controller resets
+            # the WMA when steering resumes, so the replay does too.
+            recovering += 1
+            wma.reset()
+            continue
         rx, ry = rec.raw_x, rec.raw_y
         if not (math.isfinite(rx) and math.isfinite(ry)):
             # Held or skipped in flight: no model output to compare, and the flight's WMA never saw it.
@@ -196,6 +204,8 @@ def replay_log(config: ReplayLogConfig) -> ReplayLogResult:
                      "outputs fill the WMA history")
     if no_output:
         notes.append(f"{no_output} recorded steps had no model output (held or skipped): not compared")
+    if recovering:
+        notes.append(f"{recovering} recorded steps were steered by lost-target recovery (--on-lost): not compared")
     if bad:
         notes.append(f"{bad} undecodable frames skipped")
     n = len(raw_dx)

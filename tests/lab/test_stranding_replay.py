@@ -65,7 +65,7 @@ def test_replay_options_reach_the_controller_and_the_log_records_the_recovery(tm
     infos = [m.decode() for m in data["/run/info"]]
     recovery = next(i["control_law"]["controller"]["recovery"] for i in infos if "control_law" in i)
     assert recovery == {"on_lost": "scan", "lost_after_s": 0.5, "presence_threshold": 0.7,
-                        "home": {"pitch_deg": -3.0, "yaw_deg": 4.0}, "slew_rate_deg_s": 30.0}
+                        "home": {"pitch_deg": -3.0, "yaw_deg": 4.0, "heading_deg": None}, "slew_rate_deg_s": 30.0}
     steps = [StepRecord.from_json(m.decode()) for m in data["/controller/step"]]
     assert {s.presence for s in steps} == {0.0, 1.0}
     assert RecoveryState.SCANNING in {s.recovery_state for s in steps}
