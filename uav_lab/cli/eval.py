@@ -45,7 +45,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     repo = Path(__file__).resolve().parents[2]
     p = sub.add_parser(
         "eval",
-        help="C3Net vs HOG+KF / tinyYOLO+KF / oracle / static: paper Tables 2-4, figures, report",
+        help="C3Net vs HOG+KF / tinyYOLO+KF / PDN+KF / oracle / static: paper Tables 2-4, figures, report",
         description="Compare steering methods on the same frames: Table 2 (still-image error on held-out "
         "windows), Table 3 (closed-loop monitoring: targets in FoV, monitoring time, centroid distance, per "
         "sequence and gimbal model) and Table 4 (frames/s at 1 and 2 threads, model size, peak RSS, speed ratio "

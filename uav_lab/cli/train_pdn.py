@@ -7,10 +7,10 @@ import json
 from pathlib import Path
 
 EPILOG = """examples:
-  # the shipped models/pdn.onnx (same training split as C3Net: S2L2 0-289 + generator seeds 1-8)
+  # the shipped models/pdn.onnx (C3Net's training split: S2L2 0-289 + generator seeds 1-11; see PDN_CARD.md)
   uav-tracker train-pdn --data ../shared/data/PETS2009/S2L2@0:290 --data synthetic:1:150 ... \\
       --plates ../shared/data/MOT15/TUD-Stadtmitte --val ../shared/data/PETS2009/S2L2@300:360 \\
-      --out runs/pdn --epochs 30 --samples-per-epoch 4800 --resume
+      --val synthetic:100:60 --out runs/pdn --epochs 11 --samples-per-epoch 4800 --resume
   uav-tracker pdn-ap models/pdn.onnx --data ../shared/data/PETS2009/S2L2@370:436 --data synthetic:900
 """
 
