@@ -582,30 +582,10 @@ class CameraBridge:
                 "frames_outside_scene_range": self.frames_outside_range,
             }
         t_ns = time.monotonic_ns()
-        self.recorder.record_truth(t_ns, self._truth_record(k, truth, targets, att, running))
+        self.recorder.record_truth(t_ns, TruthRecord.from_view(k, truth, targets, att.pitch_deg, att.yaw_deg, running))
         self.recorder.record_frame(t_ns, k, image)
         self._video.publish(image)
         return report.seq
-
-    @staticmethod
-    def _truth_record(k: int, truth: Any, targets: Any, att: GimbalAttitude, running: dict[str, Any]) -> TruthRecord:
-        win = truth.window
-        boxes = [
-            (t.id, t.box.left - win.left, t.box.top - win.top, t.box.width, t.box.height)
-            for t in targets
-            if t.box.intersection_area(win) > 0
-        ]
-        return TruthRecord(
-            frame_index=k,
-            boxes=boxes,
-            visible_ids=[t.id for t in truth.visible],
-            centroid_px=truth.centroid_px,
-            label_x=truth.label.x,
-            label_y=truth.label.y,
-            pitch_deg=att.pitch_deg,
-            yaw_deg=att.yaw_deg,
-            metrics=running,
-        )
 
     # --- events ---------------------------------------------------------------------------------
     def _event(self, level: str, text: str) -> None:

@@ -584,7 +584,7 @@ class SitlVehicle:
                     target_distance_px=single.target_distance_px,
                 )
         t_ns = time.monotonic_ns()
-        self.recorder.record_truth(t_ns, self._truth_record(k, truth, targets, pitch, yaw, running))
+        self.recorder.record_truth(t_ns, TruthRecord.from_view(k, truth, targets, pitch, yaw, running))
         self.recorder.record_frame(t_ns, k, image)
         if self._video is not None:
             self._video.publish(image)
@@ -610,28 +610,6 @@ class SitlVehicle:
         if not answered:
             self.lockstep_timeouts += 1
             log.debug("lock-step: no setpoint for frame %d within %.3f s", k, self.cfg.lockstep_timeout_s)
-
-    @staticmethod
-    def _truth_record(
-        k: int, truth: ViewTruth, targets: Any, pitch: float, yaw: float, running: dict[str, Any]
-    ) -> TruthRecord:
-        win = truth.window
-        boxes = [
-            (t.id, t.box.left - win.left, t.box.top - win.top, t.box.width, t.box.height)
-            for t in targets
-            if t.box.intersection_area(win) > 0
-        ]
-        return TruthRecord(
-            frame_index=k,
-            boxes=boxes,
-            visible_ids=[t.id for t in truth.visible],
-            centroid_px=truth.centroid_px,
-            label_x=truth.label.x,
-            label_y=truth.label.y,
-            pitch_deg=pitch,
-            yaw_deg=yaw,
-            metrics=running,
-        )
 
     def _run_info(self) -> dict[str, Any]:
         c = self.cfg

@@ -115,6 +115,23 @@ class TruthRecord:
     metrics: Mapping[str, float | int | None] = field(default_factory=dict)
     """Running monitoring metrics so far (MonitoringResult.as_dict())."""
 
+    @classmethod
+    def from_view(cls, k: int, truth: Any, targets: Any, pitch_deg: float, yaw_deg: float,
+                  metrics: Mapping[str, float | int | None]) -> TruthRecord:
+        """Frame ``k``'s record from its :class:`~uav_tracker.geometry.truth.ViewTruth` and all its targets.
+
+        Boxes are moved to window pixels; targets that do not overlap the window are left out.
+        """
+        win = truth.window
+        boxes = [
+            (t.id, t.box.left - win.left, t.box.top - win.top, t.box.width, t.box.height)
+            for t in targets
+            if t.box.intersection_area(win) > 0
+        ]
+        return cls(frame_index=k, boxes=boxes, visible_ids=[t.id for t in truth.visible],
+                   centroid_px=truth.centroid_px, label_x=truth.label.x, label_y=truth.label.y,
+                   pitch_deg=pitch_deg, yaw_deg=yaw_deg, metrics=metrics)
+
     def to_json(self) -> dict[str, Any]:
         """The ``/sitl/truth`` JSON object (the layout Foxglove plots by path; NaN as ``null``).
 
