@@ -51,7 +51,7 @@ from uav_tracker.metrics import StillImageError  # noqa: E402
 from uav_tracker.perception import hog as hog_mod  # noqa: E402
 from uav_tracker.perception import pdn as pdn_mod  # noqa: E402
 from uav_tracker.perception import yolo as yolo_mod  # noqa: E402
-from uav_tracker.perception.detection import Detections  # noqa: E402
+from uav_tracker.perception.detection import Detections, select  # noqa: E402
 from uav_tracker.perception.sort import SortConfig  # noqa: E402
 from uav_tracker.perception.steering import still_displacement  # noqa: E402
 from uav_tracker.types import Displacement  # noqa: E402
@@ -128,6 +128,19 @@ def tune_hog(wins: StillWindows) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     return rows, best
 
 
+def sweep(wins: StillWindows, raw: list, raw_empty: list, ms: float, thresholds: tuple[float, ...],
+          nms_ious: tuple[float, ...], settings: Any) -> list[dict[str, Any]]:
+    """Score every (threshold, NMS IoU) on cached raw candidates (``detection.select``); ``settings(thr, iou)``."""
+    rows = []
+    for thr, iou in itertools.product(thresholds, nms_ious):
+        r = score(wins, [select(b, s, thr, iou) for b, s in raw])
+        fired = [len(select(b, s, thr, iou)) > 0 for b, s in raw_empty]
+        r.update(ms_per_window=ms, empty_fired=float(np.mean(fired)) if fired else float("nan"),
+                 settings=settings(thr, iou))
+        rows.append(r)
+    return rows
+
+
 def tune_yolo(wins: StillWindows, yolo_dir: Path) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     """Stage 1 for YOLOv3-tiny: every input size once, thresholds and NMS swept on its raw candidates."""
     rows = []
@@ -139,32 +152,21 @@ def tune_yolo(wins: StillWindows, yolo_dir: Path) -> tuple[list[dict[str, Any]],
         raw = [det.raw(img) for img in wins.images]
         ms = (time.perf_counter() - t0) / max(len(wins.images), 1) * 1e3
         raw_empty = [det.raw(img) for img in wins.empties]
-        for thr, iou in itertools.product(YOLO_THRESHOLDS, YOLO_NMS):
-            dets = [yolo_mod.select(b, s, thr, iou) for b, s in raw]
-            r = score(wins, dets)
-            fired = [len(yolo_mod.select(b, s, thr, iou)) > 0 for b, s in raw_empty]
-            r.update(ms_per_window=ms, empty_fired=float(np.mean(fired)) if fired else float("nan"),
-                     settings={"input_size": list(size), "conf_threshold": thr, "nms_iou": iou})
-            rows.append(r)
+        rows += sweep(wins, raw, raw_empty, ms, YOLO_THRESHOLDS, YOLO_NMS,
+                      lambda thr, iou, size=size: {"input_size": list(size), "conf_threshold": thr, "nms_iou": iou})
         print(f"  yolo input {size}: {ms:.0f} ms/window", file=sys.stderr)
     return rows, choose(rows)
 
 
 def tune_pdn(wins: StillWindows, model: Path) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     """Stage 1 for the PDN: one pass at the lowest threshold, thresholds and NMS swept on its raw candidates."""
-    rows = []
     det = pdn_mod.PdnDetector(pdn_mod.PdnConfig(model_path=model, score_threshold=min(PDN_THRESHOLDS)))
     t0 = time.perf_counter()
     raw = [det.raw(img) for img in wins.images]
     ms = (time.perf_counter() - t0) / max(len(wins.images), 1) * 1e3
     raw_empty = [det.raw(img) for img in wins.empties]
-    for thr, iou in itertools.product(PDN_THRESHOLDS, PDN_NMS):
-        dets = [pdn_mod.select(b, s, thr, iou) for b, s in raw]
-        r = score(wins, dets)
-        fired = [len(pdn_mod.select(b, s, thr, iou)) > 0 for b, s in raw_empty]
-        r.update(ms_per_window=ms, empty_fired=float(np.mean(fired)) if fired else float("nan"),
-                 settings={"input_size": [320, 240], "score_threshold": thr, "nms_iou": iou})
-        rows.append(r)
+    rows = sweep(wins, raw, raw_empty, ms, PDN_THRESHOLDS, PDN_NMS,
+                 lambda thr, iou: {"input_size": [320, 240], "score_threshold": thr, "nms_iou": iou})
     return rows, choose(rows)
 
 

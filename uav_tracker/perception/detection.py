@@ -77,6 +77,12 @@ def nms(boxes_xywh: np.ndarray, scores: np.ndarray, iou_threshold: float, score_
     return idx[np.asarray(keep, np.int64).reshape(-1)]
 
 
+def select(boxes_xywh: np.ndarray, scores: np.ndarray, score_threshold: float, nms_iou: float) -> Detections:
+    """The candidates scoring at least ``score_threshold`` that survive NMS at ``nms_iou``."""
+    keep = nms(boxes_xywh, scores, nms_iou, score_threshold)
+    return Detections(boxes_xywh[keep], scores[keep])
+
+
 def check_image(image: Any) -> np.ndarray:
     """``image`` if it is a BGR uint8 ``HxWx3`` array of non-zero size; FrameError (saying what is wrong) if not."""
     if not isinstance(image, np.ndarray):

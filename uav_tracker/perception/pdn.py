@@ -15,9 +15,10 @@ from typing import Any
 
 import numpy as np
 
-from uav_tracker.errors import ConfigError, MissingDependencyError, ModelError
+from uav_tracker.errors import ConfigError, ModelError
+from uav_tracker.model.predictor import open_onnx_session
 from uav_tracker.model.preprocess import INPUT_SIZE, preprocess
-from uav_tracker.perception.detection import Detections, Detector, check_image, nms
+from uav_tracker.perception.detection import Detections, Detector, check_image, select
 
 STRIDE = 8
 OUTPUTS = ("peaks", "size", "offset")
@@ -68,16 +69,6 @@ def decode(peaks: np.ndarray, size: np.ndarray, offset: np.ndarray, score_thresh
     return boxes, scores.astype(np.float32)
 
 
-def select(boxes: np.ndarray, scores: np.ndarray, score_threshold: float, nms_iou: float) -> Detections:
-    """The candidates scoring at least ``score_threshold`` that survive NMS at ``nms_iou``."""
-    ok = scores >= score_threshold
-    boxes, scores = boxes[ok], scores[ok]
-    if len(boxes) == 0:
-        return Detections.empty()
-    keep = nms(boxes, scores, nms_iou, score_threshold)
-    return Detections(boxes[keep], scores[keep])
-
-
 class PdnDetector(Detector):
     """The PDN: person boxes in the given image's pixels (the network sees it resized to 320x240)."""
 
@@ -88,18 +79,7 @@ class PdnDetector(Detector):
         path = Path(self.config.model_path)
         if not path.is_file():
             raise ModelError(f"{path}: PDN model file not found (train one with `uav-tracker train-pdn`)")
-        try:
-            import onnxruntime as ort
-        except ImportError as e:  # pragma: no cover - onnxruntime is a core dependency
-            raise MissingDependencyError("onnxruntime is not installed: pip install onnxruntime") from e
-        so = ort.SessionOptions()
-        so.intra_op_num_threads = self.config.threads
-        so.inter_op_num_threads = 1
-        so.log_severity_level = 3
-        try:
-            self._session = ort.InferenceSession(str(path), so, providers=["CPUExecutionProvider"])
-        except Exception as e:
-            raise ModelError(f"{path}: cannot load the PDN ONNX model ({type(e).__name__}: {e})") from e
+        self._session = open_onnx_session(path, self.config.threads, "the PDN ONNX model")
         names = tuple(o.name for o in self._session.get_outputs())
         if names != OUTPUTS:
             raise ModelError(f"{path}: not a PDN model (outputs {names}, expected {OUTPUTS})")

@@ -27,7 +27,7 @@ import cv2
 import numpy as np
 
 from uav_tracker.errors import ConfigError, ModelError
-from uav_tracker.perception.detection import Detections, Detector, check_image, nms
+from uav_tracker.perception.detection import Detections, Detector, check_image, select
 
 PERSON_CLASS = 0
 """Index of "person" in COCO's 80 classes (``coco.names``)."""
@@ -200,9 +200,3 @@ def with_score_floor(cfg_text: str, floor: float) -> str:
     return "\n".join(out) + "\n"
 
 
-def select(boxes: np.ndarray, scores: np.ndarray, conf_threshold: float, nms_iou: float) -> Detections:
-    """The candidates scoring at least ``conf_threshold`` that survive NMS at ``nms_iou``."""
-    ok = scores >= conf_threshold
-    boxes, scores = boxes[ok], scores[ok]
-    keep = nms(boxes, scores, nms_iou, conf_threshold)
-    return Detections(boxes[keep], scores[keep])
