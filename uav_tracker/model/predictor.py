@@ -12,6 +12,7 @@ import time
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -107,30 +108,38 @@ def _displacement(out: np.ndarray) -> Displacement:
     return Displacement(float(row[0]), float(row[1]), float(row[2]) if len(row) > 2 else None)
 
 
+def open_onnx_session(path: Path, threads: int, what: str = "ONNX model") -> Any:
+    """An onnxruntime CPU session of ``path`` (``threads`` intra-op threads, full graph optimisation).
+
+    ModelError naming ``path`` (and ``what`` it should be) when it cannot be loaded; imports no torch.
+    """
+    try:
+        import onnxruntime as ort
+    except ImportError as e:  # pragma: no cover - onnxruntime is a core dependency
+        from uav_tracker.errors import MissingDependencyError
+
+        raise MissingDependencyError("onnxruntime is not installed: pip install onnxruntime") from e
+    if threads < 1:
+        raise ConfigError(f"threads must be >= 1, got {threads}")
+    so = ort.SessionOptions()
+    so.intra_op_num_threads = threads
+    so.inter_op_num_threads = 1
+    so.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+    so.log_severity_level = 3
+    try:
+        return ort.InferenceSession(str(path), so, providers=["CPUExecutionProvider"])
+    except Exception as e:
+        raise ModelError(f"{path}: cannot load {what} ({type(e).__name__}: {e})") from e
+
+
 class OnnxPredictor(Predictor):
     """onnxruntime backend (CPU). Imports onnxruntime only, never torch."""
 
     def __init__(self, path: str | Path, threads: int = 1) -> None:
-        try:
-            import onnxruntime as ort
-        except ImportError as e:  # pragma: no cover - onnxruntime is a core dependency
-            from uav_tracker.errors import MissingDependencyError
-
-            raise MissingDependencyError("onnxruntime is not installed: pip install onnxruntime") from e
         self.path = Path(path)
         if not self.path.is_file():
             raise ModelError(f"{self.path}: model file not found")
-        if threads < 1:
-            raise ConfigError(f"threads must be >= 1, got {threads}")
-        so = ort.SessionOptions()
-        so.intra_op_num_threads = threads
-        so.inter_op_num_threads = 1
-        so.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
-        so.log_severity_level = 3
-        try:
-            self._session = ort.InferenceSession(str(self.path), so, providers=["CPUExecutionProvider"])
-        except Exception as e:
-            raise ModelError(f"{self.path}: cannot load ONNX model ({type(e).__name__}: {e})") from e
+        self._session = open_onnx_session(self.path, threads)
         inputs = self._session.get_inputs()
         if len(inputs) != 1:
             raise ModelError(f"{self.path}: expected one input, the model has {len(inputs)}")
