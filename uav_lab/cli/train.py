@@ -11,6 +11,9 @@ TRAIN_EPILOG = """examples:
   uav-tracker train --data ../shared/data/PETS2009/S2L2@0:290 --data synthetic:1 \\
       --val ../shared/data/PETS2009/S2L2@300:360 --out runs/c3net --epochs 20 --seed 0
   uav-tracker train --data DATASET_DIR@train --val DATASET_DIR@val --out runs/ds --resume
+  # aerial fine-tune: the generated aerial world beside the pole-camera sources (see models/MODEL_CARD.md)
+  uav-tracker train --init models/c3net.pt --presence --data ../shared/data/PETS2009/S2L2@0:290 \\
+      --data synthetic:1:150 --data aerial-orbit:1:300:15 --data aerial-hover:2:300:40 --aerial-share 0.3 ...
   torchrun --nproc_per_node 2 -m uav_tracker train --data synthetic --out runs/ddp --epochs 1
 """
 
@@ -26,8 +29,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     p.add_argument("--data", action="append", required=True, metavar="SPEC",
-                   help="training source: MOT folder[@START:END], synthetic[:SEED[:FRAMES]] or DATASET_DIR[@SPLIT] "
-                        "(repeatable)")
+                   help="training source: MOT folder[@START:END], synthetic[:SEED[:FRAMES]], "
+                        "aerial[-PATH][:SEED[:FRAMES[:ALT]]] (the aerial world, gimbal pointed by the sampler) or "
+                        "DATASET_DIR[@SPLIT] (repeatable)")
     p.add_argument("--val", action="append", default=[], metavar="SPEC", help="validation source (same forms)")
     p.add_argument("--plates", action="append", default=[], metavar="SPEC",
                    help="scene used only for its clean plate (empty background), repeatable")
@@ -54,6 +58,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--fixed-share", type=float, default=None,
                    help="share of samples from dataset folders (e.g. mined hard negatives) beside scenes "
                         "(default: a folder counts as one more real source)")
+    p.add_argument("--aerial-share", type=float, default=0.3,
+                   help="share of samples from aerial sources beside the other sources (default 0.3)")
     p.add_argument("--presence", action="store_true",
                    help="add the presence output (P(a target is visible), BCE beside the Euclidean loss); with "
                         "--init from a two-output model the presence head starts fresh")
@@ -124,7 +130,7 @@ def _train(args: argparse.Namespace) -> int:
         plateau_patience=args.plateau_patience,
         sampler=SamplerConfig(
             category_weights=(empty, rest * 3 / 7, rest * 4 / 7), paste_fraction=args.paste_fraction,
-            fixed_share=args.fixed_share,
+            fixed_share=args.fixed_share, aerial_share=args.aerial_share,
         ),
     )
     summary = train(cfg)

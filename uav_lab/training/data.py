@@ -9,6 +9,8 @@ Sources (``--data`` specs, see :func:`parse_data_spec`):
 
 * a MOT folder, optionally with a frame range: ``PATH@START:END`` (0-based, END exclusive);
 * ``synthetic`` / ``synthetic:SEED`` / ``synthetic:SEED:FRAMES``: the procedural generator;
+* ``aerial[-PATH][:SEED[:FRAMES[:ALT]]]``: the procedural aerial world, a gimbal camera on a flying
+  vehicle (:mod:`uav_lab.training.aerial`: the sampler points the gimbal, each window is a projection);
 * a dataset folder written by ``uav-tracker dataset`` (``images/*.jpg`` + ``labels.csv``), optionally
   ``DIR@train`` to pick a split (fixed windows: only flips and photometric augmentation apply).
 
@@ -31,6 +33,7 @@ import cv2
 import numpy as np
 
 from sitl.scene import Box, Target
+from uav_lab.training.aerial import AerialSource
 from uav_lab.training.augment import PhotometricConfig, photometric
 from uav_tracker.errors import ConfigError, DataError
 from uav_tracker.geometry.camera import CameraConfig, VirtualCamera
@@ -49,7 +52,7 @@ class DataSpec:
     """One ``--data`` entry: a scene (with an optional frame range) or a dataset folder (with a split)."""
 
     kind: str
-    """``mot``, ``synthetic`` or ``dataset``."""
+    """``mot``, ``synthetic``, ``aerial`` or ``dataset``."""
     path: str = ""
     start: int | None = None
     end: int | None = None
@@ -61,6 +64,8 @@ class DataSpec:
     def name(self) -> str:
         if self.kind == "synthetic":
             return f"synthetic:{self.seed}"
+        if self.kind == "aerial":
+            return self.path
         ranged = self.kind == "mot" and (self.start is not None or self.end is not None)
         rng = f"@{self.start or 0}:{'' if self.end is None else self.end}" if ranged else ""
         split = f"@{self.split}" if self.split else ""
@@ -68,7 +73,14 @@ class DataSpec:
 
 
 def parse_data_spec(text: str) -> DataSpec:
-    """Parse ``PATH[@START:END]``, ``synthetic[:SEED[:FRAMES]]`` or ``DATASET_DIR[@SPLIT]``."""
+    """Parse ``PATH[@START:END]``, ``synthetic[:SEED[:FRAMES]]``, ``aerial...`` or ``DATASET_DIR[@SPLIT]``."""
+    from uav_lab.training.aerial import is_aerial_spec
+
+    if (is_aerial_spec(text) or text.startswith("aerial")) and not Path(text.partition("@")[0]).exists():
+        from sitl.scenes.aerial.spec import parse_aerial
+
+        parse_aerial(text)  # ConfigError naming the bad field
+        return DataSpec(kind="aerial", path=text)
     if text == "synthetic" or text.startswith("synthetic:"):
         parts = text.split(":")[1:]
         try:
@@ -80,7 +92,7 @@ def parse_data_spec(text: str) -> DataSpec:
     path, _, suffix = text.partition("@")
     p = Path(path)
     if not p.exists():
-        raise DataError(f"{p}: no such data folder (expected a MOT folder, a dataset folder or 'synthetic')")
+        raise DataError(f"{p}: no such data folder (expected a MOT folder, a dataset folder, 'synthetic' or 'aerial')")
     if (p / "labels.csv").is_file():
         return DataSpec(kind="dataset", path=str(p), split=suffix or None)
     start = end = None
@@ -323,6 +335,8 @@ class SamplerConfig:
     """Window width relative to 320 px (log-uniform): zoom in/out, labels stay exact."""
     synthetic_share: float = 0.4
     """Share of samples drawn from synthetic scenes when real scenes are present too."""
+    aerial_share: float = 0.3
+    """Share of samples drawn from aerial sources when other sources are present too."""
     fixed_share: float | None = None
     """Share of samples drawn from dataset folders (e.g. mined hard negatives) when scenes are present too;
     None: a dataset folder counts as one more real source."""
@@ -335,7 +349,7 @@ class SamplerConfig:
             raise ConfigError(f"category_weights must be non-negative and not all 0: {self.category_weights}")
         if self.fixed_share is not None and not 0.0 <= self.fixed_share < 1.0:
             raise ConfigError(f"fixed_share={self.fixed_share} must be in [0, 1)")
-        for name in ("paste_fraction", "plate_empty_fraction", "hflip", "synthetic_share"):
+        for name in ("paste_fraction", "plate_empty_fraction", "hflip", "synthetic_share", "aerial_share"):
             v = getattr(self, name)
             if not 0.0 <= v <= 1.0:
                 raise ConfigError(f"{name}={v} must be in [0, 1]")
@@ -372,14 +386,16 @@ class WindowSampler:
         config: SamplerConfig | None = None,
         cutouts: Sequence[Cutout] = (),
         plates: Sequence[np.ndarray | tuple[np.ndarray, np.ndarray | None]] = (),
+        aerial: Sequence[AerialSource] = (),
     ) -> None:
         self.config = config or SamplerConfig()
         self.scenes = list(scenes)
         self.fixed = list(fixed)
+        self.aerial = list(aerial)
         self.cutouts = list(cutouts)
         given = [p if isinstance(p, tuple) else (p, None) for p in plates]
         self.plates = given + [(s.plate, s.plate_busy) for s in self.scenes if s.plate is not None]
-        if not self.scenes and not self.fixed:
+        if not self.scenes and not self.fixed and not self.aerial:
             raise ConfigError("no training data: give at least one scene or dataset")
         w = np.asarray(self.config.category_weights, np.float64)
         self._cat_p = w / w.sum()
@@ -389,7 +405,20 @@ class WindowSampler:
         """Real and synthetic groups get ``1 - synthetic_share`` and ``synthetic_share`` (when both exist).
 
         With ``fixed_share`` the dataset folders first get that share together, the scenes the rest.
+        Aerial sources (indices after the scenes and the folders) first get ``aerial_share`` together.
         """
+        if not self.aerial:
+            return self._ground_weights()
+        aerial = np.full(len(self.aerial), 1.0 / len(self.aerial))
+        if not self.scenes and not self.fixed:
+            return aerial
+        share = self.config.aerial_share
+        return np.concatenate([self._ground_weights() * (1.0 - share), aerial * share])
+
+    def _ground_weights(self) -> np.ndarray:
+        """Weights of the scenes and the dataset folders (see :meth:`_source_weights`)."""
+        if not self.scenes and not self.fixed:
+            return np.zeros(0)
         fixed_share = self.config.fixed_share
         if fixed_share is not None and self.fixed and self.scenes:
             scenes = self._group_weights([s.name.startswith("synthetic") for s in self.scenes])
@@ -407,6 +436,12 @@ class WindowSampler:
     def __call__(self, rng: np.random.Generator) -> Sample:
         cfg = self.config
         k = int(rng.choice(len(self._source_p), p=self._source_p))
+        if k >= len(self.scenes) + len(self.fixed):
+            src_a = self.aerial[k - len(self.scenes) - len(self.fixed)]
+            cat = CATEGORIES[int(rng.choice(3, p=self._cat_p))]
+            img, truth, got = src_a.window(cat, rng, cfg.small_max)
+            label = np.array([truth.label.x, truth.label.y], np.float32)
+            return self._finish(img, label, got, src_a.name, rng, window_boxes(truth, OUTPUT_SIZE))
         if k >= len(self.scenes):
             return self._fixed_sample(self.fixed[k - len(self.scenes)], rng)
         scene = self.scenes[k]
@@ -555,6 +590,7 @@ class DataBundle:
     fixed: list[FixedWindows]
     cutouts: int
     plates: int
+    aerial: list[AerialSource] = field(default_factory=list)
 
 
 def build_sampler(
@@ -568,10 +604,13 @@ def build_sampler(
 
     ``extra_plates`` are scenes used only for their clean plate (their people are never shown).
     """
-    scenes, fixed = [], []
+    scenes, fixed, aerial = [], [], []
     for s in specs:
         if s.kind == "dataset":
             fixed.append(load_dataset_dir(s))
+        elif s.kind == "aerial":
+            aerial.append(AerialSource(s.path))
+            log.info("%s: aerial world, windows rendered on demand", s.path)
         else:
             scenes.append(load_scene_frames(s))
     plates = []
@@ -586,5 +625,6 @@ def build_sampler(
                 continue
             cutouts += cut_people(sf)
     log.info("copy-paste: %d people cut out; %d clean plates", len(cutouts), len(plates) + len(scenes))
-    sampler = WindowSampler(scenes, fixed, config=config, cutouts=cutouts, plates=plates)
-    return DataBundle(sampler=sampler, scenes=scenes, fixed=fixed, cutouts=len(cutouts), plates=len(sampler.plates))
+    sampler = WindowSampler(scenes, fixed, config=config, cutouts=cutouts, plates=plates, aerial=aerial)
+    return DataBundle(sampler=sampler, scenes=scenes, fixed=fixed, cutouts=len(cutouts), plates=len(sampler.plates),
+                      aerial=aerial)

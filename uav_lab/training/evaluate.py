@@ -90,9 +90,35 @@ def _windows(frame: np.ndarray, targets: tuple, rng: np.random.Generator, cfg: E
         )
 
 
+def _aerial_windows(spec: DataSpec, cfg: EvalConfig) -> tuple[list[np.ndarray], list[tuple[float, float]], list]:
+    """Windows of an aerial source: the gimbal pointed at people (or away), ``windows_per_frame`` per ``stride`` frames.
+
+    Categories are drawn as in validation (25 % empty, 35 % small, 40 % large); an empty window counts
+    only when no person's box touches it.
+    """
+    from uav_lab.training.aerial import AerialSource
+
+    src = AerialSource(spec.path, fovs_deg=(CameraConfig().fov_h_deg,))  # the SITL camera only
+    rng = np.random.default_rng(cfg.seed)
+    imgs, labels, empties = [], [], []
+    n = len(range(0, src.frame_count, cfg.stride)) * cfg.windows_per_frame
+    for _ in range(n):
+        cat = ("empty", "small", "large")[int(rng.choice(3, p=(0.25, 0.35, 0.4)))]
+        img, truth, _got = src.window(cat, rng, small_max=0.35)
+        if truth.count > 0:
+            imgs.append(img)
+            labels.append((truth.label.x, truth.label.y))
+        elif not truth.hidden:
+            empties.append(img)
+    return imgs, labels, empties
+
+
 def evaluate(predictor: Predictor, spec: DataSpec, cfg: EvalConfig | None = None) -> EvalResult:
-    """Evaluate ``predictor`` on the scene ``spec`` (a MOT folder with a range, or synthetic)."""
+    """Evaluate ``predictor`` on the scene ``spec`` (a MOT folder with a range, synthetic, or an aerial world)."""
     cfg = cfg or EvalConfig()
+    if spec.kind == "aerial":
+        imgs, labels, empties = _aerial_windows(spec, cfg)
+        return _score(predictor, spec, cfg, imgs, labels, empties, [])
     sf = load_scene_frames(spec)
     rng = np.random.default_rng(cfg.seed)
     cam = VirtualCamera(sf.size, CameraConfig(window_size=cfg.window_size))
@@ -117,7 +143,14 @@ def evaluate(predictor: Predictor, spec: DataSpec, cfg: EvalConfig | None = None
             if busy is not None and busy[int(win.top) : int(win.bottom), int(win.left) : int(win.right)].any():
                 continue  # someone stood here long enough to survive the median
             plate_imgs.append(cam.render(sf.plate, pitch, yaw))
+    return _score(predictor, spec, cfg, imgs, labels, empties, plate_imgs)
 
+
+def _score(
+    predictor: Predictor, spec: DataSpec, cfg: EvalConfig, imgs: list[np.ndarray], labels: list[tuple[float, float]],
+    empties: list[np.ndarray], plate_imgs: list[np.ndarray],
+) -> EvalResult:
+    """The Table 2 row of these windows (with a target), empty windows and clean-plate windows."""
     presence: list[tuple[np.ndarray, int]] = []
 
     def run(images: list[np.ndarray], visible: int) -> np.ndarray:
