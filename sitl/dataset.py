@@ -10,6 +10,10 @@ The split is by time: the timeline is cut into ``blocks`` equal pieces, the last
 each piece is validation, and the ``gap_frames`` frames
 after every train/val boundary are not used, so neighbouring frames never land on both sides.
 
+Views come from the scene's :meth:`~sitl.scene.Scene.camera_view` at random gimbal angles within its
+limits: a window over the frames for recorded and pole-camera scenes, the projection of the world for
+the aerial one (``pitch_deg`` then is against the horizon, ``yaw_deg`` against the vehicle's nose).
+
 :class:`BalancedSampler` is the paper's "selective sampling": inverse-frequency weights over bins of
 ``|label|`` (and an own bin for "nobody visible", label (0, 0)), so batches mix large and small
 displacements. It returns numpy indices/weights and does not import torch.
@@ -32,7 +36,7 @@ import numpy as np
 from sitl.scene import Scene
 from uav_tracker import __version__
 from uav_tracker.errors import ConfigError, DataError
-from uav_tracker.geometry.camera import CameraConfig, VirtualCamera
+from uav_tracker.geometry.camera import CameraConfig
 from uav_tracker.geometry.truth import view_truth
 
 logger = logging.getLogger(__name__)
@@ -237,8 +241,8 @@ def generate_dataset(
     out_dir = Path(out_dir)
     img_dir = out_dir / "images"
     img_dir.mkdir(parents=True, exist_ok=True)
-    cam = VirtualCamera(scene.frame_size, config.camera)
-    lim = cam.limits()
+    view = scene.camera_view(config.camera)  # a window over the frames, or the aerial world's projection
+    lim = view.limits()
     gap = config.gap_frames if config.gap_frames is not None else max(1, math.ceil(2.0 * scene.fps))
     split = time_split(scene.frame_count, config.val_fraction, config.blocks, gap)
     rng = np.random.default_rng(config.seed)
@@ -256,7 +260,7 @@ def generate_dataset(
             f = int(frames[rng.integers(len(frames))])
             pitch = float(rng.uniform(lim.pitch_min_deg, lim.pitch_max_deg))
             yaw = float(rng.uniform(lim.yaw_min_deg, lim.yaw_max_deg))
-            truth = view_truth(scene.targets(f), cam.window(pitch, yaw))
+            truth = view_truth(view.targets(f, pitch, yaw), view.window(f, pitch, yaw))
             if want_empty is None or (truth.count == 0) == want_empty:
                 break
         specs.append((str(sp), f, pitch, yaw, truth.label.x, truth.label.y, truth.count))
@@ -265,9 +269,9 @@ def generate_dataset(
     params = [cv2.IMWRITE_JPEG_QUALITY, config.jpeg_quality]
     for k in by_frame:
         sp, f, pitch, yaw, *_ = specs[k]
-        view = cam.render(scene.frame(f), pitch, yaw)
+        image = view.render(f, pitch, yaw)
         path = img_dir / f"{k:06d}.jpg"
-        if not cv2.imwrite(str(path), view, params):
+        if not cv2.imwrite(str(path), image, params):
             raise DataError(f"{path}: cannot write image")
         if progress is not None:
             progress(1)

@@ -191,3 +191,20 @@ def test_balanced_sampler_fixed_empty_share() -> None:
     s = BalancedSampler(labels, visible, empty_share=0.1)
     idx = s.sample(20000, np.random.default_rng(0))
     assert (visible[idx] == 0).mean() == pytest.approx(0.1, abs=0.01)
+
+
+def test_an_aerial_dataset_points_the_gimbal_and_labels_the_projection(tmp_path: Path) -> None:
+    """The aerial world has no fixed frame to crop: each row is the projection at its own gimbal angles."""
+    from sitl.scenes import SceneSpec, open_scene
+
+    scene = open_scene(SceneSpec(source="aerial-orbit:1:60:15"))
+    generate_dataset(scene, tmp_path, DatasetConfig(samples=24, seed=1, empty_fraction=0.25))
+    rows = load_dataset(tmp_path)
+    assert len({(r.pitch_deg, r.yaw_deg) for r in rows}) == len(rows)  # not the home view over and over
+    assert sum(r.visible > 0 for r in rows) >= 12 and any(abs(r.label_x) > 0.2 for r in rows)
+    view = scene.camera_view(scene.config.camera)
+    for r in rows[:6]:
+        truth = view_truth(view.targets(r.frame, r.pitch_deg, r.yaw_deg), view.window(r.frame, r.pitch_deg, r.yaw_deg))
+        assert (truth.count, truth.label.x) == (r.visible, pytest.approx(r.label_x, abs=1e-5))
+        got = cv2.imread(str(tmp_path / r.file)).astype(int)
+        assert float(np.abs(got - view.render(r.frame, r.pitch_deg, r.yaw_deg).astype(int)).mean()) < 3.0
