@@ -32,10 +32,12 @@ a fixed 50 ms grid drawn from one seeded generator in order and interpolated bet
 the same instant gives the same pose whichever instants were asked before, from whichever thread --
 lock-step replays stay reproducible while the stream thread samples the pose at wall-clock moments.
 
-The pose's ``east_m`` / ``north_m`` / ``altitude_m`` / ``yaw_deg`` are the fields of the aerial
-scenes' vehicle pose, so a :class:`FlightModel` is a vehicle path for them too. On a recorded or
-pole-mounted scene only the yaw reaches the picture (the virtual camera is a direction, not a
-position; see :mod:`sitl.vehicle`).
+One vehicle per run (:meth:`sitl.vehicle.SitlVehicle._flight`). On a recorded or pole-mounted scene
+only the flight model's yaw reaches the picture (the virtual camera is a direction, not a position;
+see :mod:`sitl.vehicle`). The aerial world renders every view from its vehicle's position, so there
+the SITL streams the world's own path as telemetry (:class:`PathFlight`: velocities, yaw rate and
+tilt by differences), or -- with a moving ``--flight`` -- the world flies this flight model from the
+path's start point (:class:`FlownPath`). What the controller reads is then what the camera flies.
 """
 
 from __future__ import annotations
@@ -43,11 +45,15 @@ from __future__ import annotations
 import math
 import threading
 from dataclasses import dataclass
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
 from uav_tracker.errors import ConfigError
+
+if TYPE_CHECKING:  # the aerial world's path types; importing them here would load the whole aerial package
+    from sitl.scenes.aerial.path import VehiclePath
+    from sitl.scenes.aerial.path import VehiclePose as WorldPose
 
 FlightMode = Literal["still", "hover", "orbit", "transit"]
 FLIGHT_MODES: tuple[FlightMode, ...] = ("still", "hover", "orbit", "transit")
@@ -163,6 +169,18 @@ class FlightConfig:
     def moves(self) -> bool:
         """False for the still vehicle that never turns (the scenes' vehicle before it could move)."""
         return self.mode != "still" or self.yaw_mode != "hold"
+
+
+def tilt_deg(an: float, ae: float, vn: float, ve: float, yaw_deg: float) -> tuple[float, float]:
+    """``(roll, pitch)`` of a multicopter that accelerates by ``(an, ae)`` at ``(vn, ve)`` with its nose at ``yaw_deg``.
+
+    The tilt gives the horizontal force: the acceleration plus the drag's compensation.
+    """
+    fn, fe = an + DRAG_PER_M_S * GRAVITY_M_S2 * vn, ae + DRAG_PER_M_S * GRAVITY_M_S2 * ve
+    psi = math.radians(yaw_deg)
+    forward = fn * math.cos(psi) + fe * math.sin(psi)
+    right = -fn * math.sin(psi) + fe * math.cos(psi)
+    return math.degrees(math.atan2(right, GRAVITY_M_S2)), -math.degrees(math.atan2(forward, GRAVITY_M_S2))
 
 
 @dataclass(frozen=True, slots=True)
@@ -330,13 +348,7 @@ class FlightModel:
         yaw, yaw_rate = self._base_yaw(t, course)
         roll = pitch = roll_rate = pitch_rate = 0.0
         if c.mode in ("orbit", "transit"):
-            # the tilt that gives the horizontal force: the turn's acceleration plus the drag's compensation
-            fn, fe = an + DRAG_PER_M_S * GRAVITY_M_S2 * vn, ae + DRAG_PER_M_S * GRAVITY_M_S2 * ve
-            psi = math.radians(yaw)
-            forward = fn * math.cos(psi) + fe * math.sin(psi)
-            right = -fn * math.sin(psi) + fe * math.cos(psi)
-            pitch = -math.degrees(math.atan2(forward, GRAVITY_M_S2))
-            roll = math.degrees(math.atan2(right, GRAVITY_M_S2))
+            roll, pitch = tilt_deg(an, ae, vn, ve, yaw)
         if self._walk is not None:
             x, dx = self._walk.sample(t)
             north, east, down = north + x[0], east + x[1], down + x[2]
@@ -361,10 +373,82 @@ class FlightModel:
 
     def lat_lon_deg(self, pose: VehiclePose) -> tuple[float, float]:
         """The pose's latitude and longitude (flat earth around home: metres are tiny next to the earth)."""
-        c = self.config
-        lat = c.home_lat_deg + math.degrees(pose.north_m / EARTH_RADIUS_M)
-        lon = c.home_lon_deg + math.degrees(pose.east_m / (EARTH_RADIUS_M * math.cos(math.radians(c.home_lat_deg))))
-        return lat, lon
+        return _lat_lon(self.config, pose)
+
+
+def _lat_lon(c: FlightConfig, pose: VehiclePose) -> tuple[float, float]:
+    lat = c.home_lat_deg + math.degrees(pose.north_m / EARTH_RADIUS_M)
+    lon = c.home_lon_deg + math.degrees(pose.east_m / (EARTH_RADIUS_M * math.cos(math.radians(c.home_lat_deg))))
+    return lat, lon
+
+
+class PathFlight:
+    """The SITL's flight when the scene flies the vehicle itself: the aerial world's own path, as telemetry.
+
+    The aerial world renders each frame from its path's pose (:mod:`sitl.scenes.aerial.path`); the
+    SITL then streams that same vehicle -- ATTITUDE, GLOBAL_POSITION_INT, LOCAL_POSITION_NED, the
+    heading the gimbal's yaw lock uses -- so what the controller reads is what the camera flies.
+    Positions are from home = the path's start point; velocities, yaw rate and the tilt (that of
+    :class:`FlightModel`) come from central differences over :data:`DIFF_S`.
+    """
+
+    DIFF_S = 0.05
+
+    def __init__(self, path: VehiclePath, config: FlightConfig | None = None) -> None:
+        self.path = path
+        self.config = config or FlightConfig()
+        p0 = path.pose(0.0)
+        self._home = (float(p0.east_m), float(p0.north_m), float(p0.altitude_m))
+        self.start_yaw_deg = wrap180(float(p0.yaw_deg))
+
+    @property
+    def moves(self) -> bool:
+        return True
+
+    def yaw_deg(self, t_s: float) -> float:
+        return wrap180(float(self.path.pose(max(float(t_s), 0.0)).yaw_deg))
+
+    def pose(self, t_s: float) -> VehiclePose:
+        t = max(float(t_s), 0.0)
+        h = self.DIFF_S
+        a, b, c = self.path.pose(max(t - h, 0.0)), self.path.pose(t), self.path.pose(t + h)
+        span = (t + h) - max(t - h, 0.0)
+        ve, vn = (c.east_m - a.east_m) / span, (c.north_m - a.north_m) / span
+        vd = -(c.altitude_m - a.altitude_m) / span
+        ae = (c.east_m - 2 * b.east_m + a.east_m) / (h * h) if t >= h else 0.0
+        an = (c.north_m - 2 * b.north_m + a.north_m) / (h * h) if t >= h else 0.0
+        yaw = float(b.yaw_deg)
+        roll, pitch = tilt_deg(an, ae, vn, ve, yaw)
+        return VehiclePose(
+            t_s=t,
+            north_m=float(b.north_m) - self._home[1],
+            east_m=float(b.east_m) - self._home[0],
+            altitude_m=float(b.altitude_m),
+            vn_m_s=float(vn),
+            ve_m_s=float(ve),
+            vd_m_s=float(vd),
+            roll_deg=float(roll),
+            pitch_deg=float(pitch),
+            yaw_deg=wrap180(yaw),
+            yaw_rate_deg_s=wrap180(float(c.yaw_deg) - float(a.yaw_deg)) / span,
+        )
+
+    def lat_lon_deg(self, pose: VehiclePose) -> tuple[float, float]:
+        return _lat_lon(self.config, pose)
+
+
+class FlownPath:
+    """The reverse: a :class:`FlightModel` as the aerial world's path, its home at ``origin`` (world metres)."""
+
+    def __init__(self, flight: FlightModel, origin_east_m: float, origin_north_m: float) -> None:
+        self.flight = flight
+        self.origin = (float(origin_east_m), float(origin_north_m))
+
+    def pose(self, t_s: float) -> WorldPose:
+        from sitl.scenes.aerial.path import VehiclePose as WorldPose
+
+        p = self.flight.pose(t_s)
+        return WorldPose(p.east_m + self.origin[0], p.north_m + self.origin[1], p.altitude_m, p.yaw_deg)
 
 
 __all__ = [
@@ -373,6 +457,8 @@ __all__ = [
     "FlightConfig",
     "FlightMode",
     "FlightModel",
+    "FlownPath",
+    "PathFlight",
     "VehiclePose",
     "YawMode",
     "wrap180",

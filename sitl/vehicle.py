@@ -66,7 +66,7 @@ from typing import Any
 from sitl import reports
 from sitl.config import SitlConfig
 from sitl.flavours import rules_for
-from sitl.flight import FlightModel, VehiclePose, wrap180
+from sitl.flight import FlightModel, FlownPath, PathFlight, VehiclePose, wrap180
 from sitl.gimbal import GimbalModel, GimbalParams, intersect_limits
 from sitl.lockstep import LockstepFeed
 from sitl.manager import GimbalManager, ManagerConfig
@@ -129,7 +129,7 @@ class SitlVehicle:
         """The angles over which the rendered view can move (None without a camera)."""
         home = self.view.home if self.view is not None else (0.0, 0.0)
         rules = rules_for(cfg.flavour)
-        self.flight = FlightModel(cfg.flight, heading_deg=cfg.vehicle_yaw_deg)
+        self.flight: FlightModel | PathFlight = self._flight(cfg)
         """Where the vehicle is at each instant of simulated time (:meth:`FlightModel.pose`)."""
         self.params = MountParams(rules, rules.mount_limits, system_id=cfg.system_id)
         self.limits, travel = self._limits_for(rules.mount_limits)
@@ -324,11 +324,33 @@ class SitlVehicle:
         """The vehicle's pose now (simulated time: the current frame's in lock-step)."""
         return self.flight.pose(self._now_ms() / 1000.0)
 
+    def _flight(self, cfg: SitlConfig) -> FlightModel | PathFlight:
+        """One vehicle for the telemetry and the picture.
+
+        A window scene (fixed frames) sees only the flight model's yaw. A scene that flies its own
+        vehicle (the aerial world, :meth:`CameraView.vehicle_path`) either keeps its path, which the
+        SITL then streams (:class:`PathFlight`), or -- with a moving ``--flight`` -- flies the SITL's
+        flight model from the path's start point (:class:`FlownPath`).
+        """
+        model = FlightModel(cfg.flight, heading_deg=cfg.vehicle_yaw_deg)
+        own = self.view.vehicle_path() if self.view is not None else None
+        if own is None:
+            return model
+        if not cfg.flight.moves:
+            return PathFlight(own, cfg.flight)
+        start = own.pose(0.0)
+        assert self.view is not None
+        self.view.fly(FlownPath(model, start.east_m, start.north_m))
+        return model
+
     def view_yaw_deg(self, gimbal_yaw_deg: float, t_s: float) -> float:
         """Where the camera looks in the scene at ``t_s``: the gimbal's yaw plus the vehicle's turn since frame 0.
 
         In [-180, 180); the window follows it up to :data:`MAX_VIEW_YAW_DEG` and stays at the scene's edge beyond.
+        A view that flies the vehicle itself (the aerial world) takes the gimbal's body-frame yaw as it is.
         """
+        if self.camera is None:
+            return gimbal_yaw_deg
         turned = wrap180(self.flight.yaw_deg(t_s) - self.flight.start_yaw_deg)
         return gimbal_yaw_deg if turned == 0.0 else wrap180(gimbal_yaw_deg + turned)
 

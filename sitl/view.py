@@ -20,14 +20,18 @@ frame's centre for a window (0, 0), the mount's look-down attitude for the aeria
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 
+from uav_tracker.errors import ConfigError
 from uav_tracker.geometry.boxes import Box, Target
 from uav_tracker.geometry.camera import VirtualCamera
 from uav_tracker.geometry.image import FieldOfView
 from uav_tracker.types import AngleLimits
+
+if TYPE_CHECKING:
+    from sitl.scenes.aerial.path import VehiclePath
 
 
 class CameraView(ABC):
@@ -66,6 +70,19 @@ class CameraView(ABC):
 
     def prefetch(self, index: int) -> None:  # noqa: B027 - optional hook
         """Prepare what frame ``index`` needs whatever the gimbal does (called while the controller works)."""
+
+    def vehicle_path(self) -> VehiclePath | None:
+        """The path of the vehicle the view is seen from, when the picture depends on where it flies.
+
+        None (the default) for a window over fixed frames: there only the vehicle's yaw reaches the
+        picture, and the SITL turns the window with it. The aerial world returns its own path; the
+        SITL then streams that vehicle, or replaces the path with its flight model (:meth:`fly`).
+        """
+        return None
+
+    def fly(self, path: VehiclePath) -> None:
+        """Make the view's vehicle fly ``path`` (only for views with a :meth:`vehicle_path`)."""
+        raise ConfigError(f"{type(self).__name__}: this view has no vehicle path to replace")
 
 
 class _WindowScene(Protocol):

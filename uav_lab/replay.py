@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from sitl.flavours import FLAVOUR_NAMES
-from sitl.flight import FlightConfig
+from sitl.flight import FlightConfig, PathFlight
 from sitl.ground_station import GCS_STARTS, SimulatedGroundStation, track_command
 from sitl.scene import Scene
 from uav_tracker.controller import Controller, ControllerConfig, ControllerStats
@@ -353,9 +353,9 @@ def run_replay(
         "lost_s": stats.recovery.lost_s,
         "recovered": stats.recovery.recovered,
         "recovery_active": stats.recovery.presence_steps > 0,
-        "flight": config.flight.mode,
-        "flight_yaw": config.flight.yaw_mode,
-        "vehicle_moves": config.flight.moves,
+        "flight": "scene" if isinstance(sitl.flight, PathFlight) else config.flight.mode,
+        "flight_yaw": "scene" if isinstance(sitl.flight, PathFlight) else config.flight.yaw_mode,
+        "vehicle_moves": sitl.flight.moves,
         "yaw_frame": config.controller_config().yaw_frame,
         "setpoints_locked": stats.setpoints_locked,
     }

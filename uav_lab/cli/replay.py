@@ -145,8 +145,10 @@ def main(args: argparse.Namespace) -> int:
     print(f"scene            {getattr(scene, 'name', args.scene if hasattr(args, 'scene') else '?')}")
     print(f"method           {result['method']} ({result['flavour']}, {result['gimbal']} gimbal, {result['protocol']})")
     if result["vehicle_moves"]:
+        own = result["flight"] == "scene"
+        flown = "the scene's own path" if own else f"{result['flight']}, yaw {result['flight_yaw']}"
         print(
-            f"vehicle          {result['flight']}, yaw {result['flight_yaw']} (setpoints {result['yaw_frame']}: "
+            f"vehicle          {flown} (setpoints {result['yaw_frame']}: "
             f"{result['setpoints_locked']} of {result['setpoints_sent']} locked to North)"
         )
     if result["gcs_start"] != "none":

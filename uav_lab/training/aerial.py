@@ -8,7 +8,8 @@ gimbal itself: for a window of category ``small`` or ``large`` it picks one pers
 angles that put the camera's axis on them (bearing and depression from the vehicle, exact), offsets the
 angles by the wanted displacement, and keeps the first proposal whose *exact* label (the projected
 boxes through :func:`uav_tracker.geometry.truth.view_truth`, > 50 % inside) is of that category. Empty
-windows look at the ground point, of a few random ones around the vehicle, farthest from anybody. Only the chosen view is rendered.
+windows look at the ground point, of a few random ones around the vehicle, farthest from anybody.
+Only the chosen view is rendered.
 
 Zoom comes from the scene's altitude (``aerial-...:SEED:FRAMES:ALT`` sources at 10-50 m) and from
 :data:`FOVS_DEG`: each source renders through cameras of a few horizontal fields of view, so people

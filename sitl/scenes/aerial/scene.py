@@ -203,6 +203,15 @@ class AerialView(CameraView):
             self._last = (key, pp)
         return pp
 
+    def vehicle_path(self) -> VehiclePath:
+        return self.scene.path
+
+    def fly(self, path: VehiclePath) -> None:
+        """The scene's vehicle flies ``path`` from now on (every view of the scene sees it)."""
+        self.scene.path = path
+        with self._lock:
+            self._last = None
+
     def window(self, index: int, pitch_deg: float, yaw_deg: float) -> Box:
         w, h = self.intrinsics.size
         return Box(0.0, 0.0, float(w), float(h))
