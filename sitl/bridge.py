@@ -30,8 +30,14 @@ itself, as in flight, and reads the bridge's video.
 
 Per frame it measures how old the attitude was (its arrival -> the frame), whether it was *fresh*
 (a report arrived since the previous frame) and whether it was outside the scene's range;
-:meth:`CameraBridge.report` has the metrics and those counts. Yaw is taken as vehicle-relative
-(YAW_IN_VEHICLE_FRAME, what both autopilots report by default): the scene is in the vehicle's frame.
+:meth:`CameraBridge.report` has the metrics and those counts.
+
+The vehicle may turn. The gimbal's yaw is taken relative to the vehicle's nose: as reported under
+YAW_IN_VEHICLE_FRAME (ArduPilot always, PX4 in follow), or, when the 285 says its yaw is relative
+to North (YAW_IN_EARTH_FRAME, or YAW_LOCK without a frame flag: PX4 in yaw lock), less the vehicle's
+heading (its ``delta_yaw``, else the last ATTITUDE). The scene is in the world: the window looks at
+that yaw plus how far the vehicle has turned since its first ATTITUDE (:meth:`CameraBridge.vehicle_turn_deg`),
+as the SITL's own camera does (:meth:`sitl.vehicle.SitlVehicle.view_yaw_deg`).
 """
 
 from __future__ import annotations
@@ -46,16 +52,21 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from sitl.flavours.ardupilot import ArduPilotRules
+from sitl.flight import wrap180
 from sitl.mav import MavEndpoint, check_url
 from sitl.messages import (
     CMD_REQUEST_MESSAGE,
     CMD_SET_MESSAGE_INTERVAL,
+    FLAG_YAW_IN_EARTH_FRAME,
+    FLAG_YAW_IN_VEHICLE_FRAME,
+    FLAG_YAW_LOCK,
     MAV_AUTOPILOT_ARDUPILOTMEGA,
     MAV_AUTOPILOT_INVALID,
     MAV_PARAM_TYPE_REAL32,
     MAV_RESULT_ACCEPTED,
     MAV_RESULT_NAMES,
     MAV_STATE_ACTIVE,
+    MSG_ATTITUDE,
     MSG_GIMBAL_DEVICE_ATTITUDE_STATUS,
     MSG_GIMBAL_MANAGER_INFORMATION,
     Incoming,
@@ -135,6 +146,13 @@ class _Report:
     seq: int
 
 
+def yaw_in_earth_frame(flags: int) -> bool:
+    """True when a 285's yaw is relative to North: YAW_IN_EARTH_FRAME, or (neither frame flag) YAW_LOCK."""
+    if flags & FLAG_YAW_IN_EARTH_FRAME:
+        return True
+    return not flags & FLAG_YAW_IN_VEHICLE_FRAME and bool(flags & FLAG_YAW_LOCK)
+
+
 def limits_text(lim: AngleLimits) -> str:
     return (
         f"pitch {lim.pitch_min_deg:.1f}..{lim.pitch_max_deg:.1f} yaw {lim.yaw_min_deg:.1f}..{lim.yaw_max_deg:.1f} deg"
@@ -197,6 +215,9 @@ class CameraBridge:
         self._ages_ms: deque[float] = deque(maxlen=LATENCY_SAMPLES_KEPT)
         self._cond = threading.Condition()
         self._latest: _Report | None = None
+        self._vehicle_yaw: float | None = None  # the autopilot's heading (ATTITUDE), deg
+        self._start_yaw: float | None = None  # ... at its first report: where the scene's centre lies
+        self._earth_unknown_warned = False
         self._acks: dict[int, Incoming] = {}
         self._messages: dict[str, Incoming] = {}
         self._params: dict[str, float] = {}
@@ -296,6 +317,13 @@ class CameraBridge:
         out["limits_set"] = dict(self.limits_set)
         return out
 
+    def vehicle_turn_deg(self) -> float:
+        """How far the autopilot's vehicle has turned since its first ATTITUDE (0 without one), in [-180, 180)."""
+        with self._cond:
+            if self._vehicle_yaw is None or self._start_yaw is None:
+                return 0.0
+            return wrap180(self._vehicle_yaw - self._start_yaw)
+
     def _measured_rate_hz(self) -> float:
         if self._t0_ns is None or not self.attitude_reports:
             return 0.0
@@ -322,6 +350,13 @@ class CameraBridge:
         if t == "GIMBAL_DEVICE_ATTITUDE_STATUS":
             if msg.src_component == AUTOPILOT_COMPID or msg.src_component in GIMBAL_COMPIDS:
                 self._on_attitude(msg)
+        elif t == "ATTITUDE" and msg.src_component == AUTOPILOT_COMPID:
+            yaw = float(f.get("yaw", math.nan))
+            if math.isfinite(yaw):
+                with self._cond:
+                    self._vehicle_yaw = math.degrees(yaw)
+                    if self._start_yaw is None:
+                        self._start_yaw = self._vehicle_yaw
         elif t == "COMMAND_ACK":
             if int(f.get("target_system", 0)) in (0, self.config.system_id) and int(
                 f.get("target_component", 0)
@@ -348,6 +383,16 @@ class CameraBridge:
         if not all(math.isfinite(v) for v in q):
             return
         roll, pitch, yaw = euler_deg_from_quaternion(q)
+        if yaw_in_earth_frame(int(msg.fields.get("flags", 0))):  # PX4 under yaw lock: relative to North
+            delta = float(msg.fields.get("delta_yaw", math.nan))
+            heading = math.degrees(delta) if math.isfinite(delta) else self._vehicle_yaw
+            if heading is None:
+                if not self._earth_unknown_warned:
+                    self._earth_unknown_warned = True
+                    self._event("warning", "285 yaw is in the earth frame but the vehicle's heading is unknown "
+                                           "(no delta_yaw, no ATTITUDE yet): taken as relative to the vehicle")
+            else:
+                yaw = wrap180(yaw - heading)
         att = GimbalAttitude(
             pitch_deg=pitch, yaw_deg=yaw, roll_deg=roll, time_boot_ms=int(msg.fields.get("time_boot_ms", 0))
         )
@@ -394,6 +439,10 @@ class CameraBridge:
         if ack is None or int(ack.fields["result"]) != MAV_RESULT_ACCEPTED:
             why = "no answer" if ack is None else MAV_RESULT_NAMES.get(int(ack.fields["result"]), "?")
             self._event("warning", f"SET_MESSAGE_INTERVAL(285, {self.config.attitude_rate_hz:g} Hz): {why}")
+        if self._vehicle_yaw is None:  # autopilots stream ATTITUDE; ask in case this one does not
+            ack = self._command(CMD_SET_MESSAGE_INTERVAL, (MSG_ATTITUDE, interval_us))
+            if ack is None or int(ack.fields["result"]) != MAV_RESULT_ACCEPTED:
+                log.info("SET_MESSAGE_INTERVAL(ATTITUDE) not accepted: the vehicle's turn comes from what it streams")
 
     def _manager_information(self) -> AngleLimits | None:
         with self._cond:
@@ -558,8 +607,9 @@ class CameraBridge:
         assert report is not None  # start() waited for the first one
         now_ns = time.monotonic_ns()
         att = report.attitude
-        pitch, yaw = self.scene_range.clamp(att.pitch_deg, att.yaw_deg)  # the scene has no pixels beyond
-        outside = abs(pitch - att.pitch_deg) > LIMIT_SLACK_DEG or abs(yaw - att.yaw_deg) > LIMIT_SLACK_DEG
+        view_yaw = wrap180(att.yaw_deg + self.vehicle_turn_deg())  # the scene is in the world, the gimbal on the nose
+        pitch, yaw = self.scene_range.clamp(att.pitch_deg, view_yaw)  # the scene has no pixels beyond
+        outside = abs(pitch - att.pitch_deg) > LIMIT_SLACK_DEG or abs(yaw - view_yaw) > LIMIT_SLACK_DEG
         try:
             image = self.camera.render_scene(self.scene, k, pitch, yaw)
         except DataError as e:

@@ -15,6 +15,7 @@ import threading
 from typing import Any
 
 from sitl.bridge import BridgeConfig, CameraBridge
+from sitl.flight import FlightConfig
 from sitl.scene import Scene
 from sitl.vehicle import SitlConfig, SitlVehicle
 from uav_lab.replay import SimulationError, free_udp_port
@@ -34,8 +35,14 @@ def run_bridged(
     set_limits: bool = True,
     speed: float = 1.0,
     finish_timeout_s: float | None = None,
+    flight: FlightConfig | None = None,
+    vehicle_yaw_deg: float = 0.0,
 ) -> dict[str, Any]:
-    """Autopilot (no camera) + bridge + controller over ``scene``; the bridge's report and the controller's counts."""
+    """Autopilot (no camera) + bridge + controller over ``scene``; the bridge's report and the controller's counts.
+
+    ``flight``: how the autopilot's vehicle flies (default: still), from the heading ``vehicle_yaw_deg``;
+    the bridge follows its turns.
+    """
     camera = camera or CameraConfig()
     bridge_port, controller_port = free_udp_port(), free_udp_port()
     autopilot = SitlVehicle(
@@ -46,6 +53,8 @@ def run_bridged(
             autopilot_only=True,
             lockstep=False,
             flavour=flavour,
+            flight=flight or FlightConfig(),
+            vehicle_yaw_deg=vehicle_yaw_deg,
         ),
     )
     bridge = CameraBridge(

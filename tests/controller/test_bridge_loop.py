@@ -15,6 +15,7 @@ import pytest
 from ctl_fakes import ScriptedSteering
 from ctl_sitl import WalkerScene, free_port
 
+from sitl.flight import FlightConfig
 from sitl.scenes import SceneSpec, open_scene
 from sitl.vehicle import SitlConfig, SitlVehicle
 from uav_lab.bridged import run_bridged
@@ -22,7 +23,7 @@ from uav_lab.replay import ReplayConfig, run_replay, steering_factory
 from uav_tracker.controller import Controller, ControllerConfig
 from uav_tracker.geometry.camera import VirtualCamera
 from uav_tracker.link.mavlink import MavlinkGimbalLink, MavlinkLinkConfig
-from uav_tracker.steering import C3NetSteering
+from uav_tracker.steering import C3NetSteering, StaticSteering
 from uav_tracker.types import Displacement
 
 METRICS = ("avg_targets_in_fov", "monitoring_time", "avg_centroid_distance_px")
@@ -94,3 +95,25 @@ def test_wind_up_guard_holds_the_setpoint_where_a_full_circle_manager_lets_it_ru
     # and it costs nothing: the gimbal looks exactly where it would have, and leaves the edge as soon
     assert [s.reported_yaw_deg for s in held] == pytest.approx([s.reported_yaw_deg for s in free], abs=1e-6)
     assert held[-1].reported_yaw_deg < edge - 5.0
+
+
+# --- the autopilot's vehicle turns under the bridge ----------------------------------------------------
+TURN = FlightConfig(yaw_rate_deg_s=15.0, yaw_turn_deg=45.0, yaw_start_s=1.0)
+"""45 deg right from 1 s on, from a heading of -60 deg: the gimbal turns left on the nose to keep the group
+(the group is right of the centre: the yaw stays inside the +-60 the bridge sets as ArduPilot's limits)."""
+HELD = SceneSpec(source="synthetic", still_frame=50, frames=60)
+
+
+@pytest.mark.parametrize("flavour", ["ardupilot", "px4"])
+def test_the_bridge_renders_the_world_direction_while_the_autopilots_vehicle_turns(flavour):
+    """A camera that is not steered, its hold locked to North: the gimbal turns back against the vehicle,
+    so the world direction -- and the view -- stays. ArduPilot reports the gimbal's yaw on the nose, PX4
+    under yaw lock relative to North (with delta_yaw); rendered at the reported yaw as it is, the view
+    would turn by the 45 degrees and lose the group, or (PX4) look 60 degrees left of the scene's centre, which
+    lies at the vehicle's first heading. (Steered by C3Net, the loop would hide the error.)"""
+    still = run_bridged(open_scene(HELD), StaticSteering(), flavour=flavour)  # heading 0, never turning
+    turning = run_bridged(open_scene(HELD), StaticSteering(), flavour=flavour, flight=TURN, vehicle_yaw_deg=-60.0)
+    assert turning["frames"] == 60 and turning["setpoints_sent"] > 30
+    assert turning["monitoring_time"] >= 95.0
+    assert turning["avg_targets_in_fov"] >= 0.9 * still["avg_targets_in_fov"]
+    assert turning["avg_centroid_distance_px"] <= still["avg_centroid_distance_px"] + 10.0
