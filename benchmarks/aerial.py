@@ -10,8 +10,8 @@ and its mean distance from the image centre (px, over the frames it is in view).
 for C3Net (issue 12): in FoV >= static and within 5 points of the oracle; distance <= 1.3x the oracle's.
 
 The generated scenes (``--generated``, default hover, orbit and transit over the procedural park,
-200 frames each, 30 m up) need no data; they are multi-target, so their table has the paper's three
-metrics (targets in FoV, monitoring time, centroid distance).
+200 frames each, 30 m up, and the orbit 12 m up) need no data; they are multi-target, so their table
+has the paper's three metrics (targets in FoV, monitoring time, centroid distance).
 
 Writes a markdown table (default benchmarks/aerial.md) and prints it. Data: $UAV_TRACKER_DATA or
 ../shared/data; a UAV123 sequence that is not there is skipped (the generated rows are still measured).
@@ -23,6 +23,7 @@ Writes a markdown table (default benchmarks/aerial.md) and prints it. Data: $UAV
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import logging
 import os
@@ -38,7 +39,7 @@ from uav_lab.replay import ReplayConfig, run_replay, steering_factory  # noqa: E
 
 DATA = Path(os.environ.get("UAV_TRACKER_DATA", REPO.parent / "shared" / "data"))
 SCENES = ("person11", "group1_1")
-GENERATED = ("aerial-hover:0:200", "aerial-orbit:0:200", "aerial-transit:0:200")
+GENERATED = ("aerial-hover:0:200", "aerial-orbit:0:200", "aerial-transit:0:200", "aerial-orbit:0:200:12")
 UAV123_FPS = 10.0
 """The shared UAV123 folders are the 10 fps release (PROVENANCE.md); their MOT folders carry no seqinfo.ini."""
 IN_FOV_MARGIN_PCT = 5.0
@@ -105,6 +106,14 @@ def geometry_lines(frame_size: tuple[int, int], flavours: list[str]) -> list[str
     return lines
 
 
+def _generated_config(gimbal: str, method: str, frames: int) -> ReplayConfig:
+    """A replay over the aerial world; the static camera is fixed to the vehicle (its hold relative to the nose)."""
+    cfg = ReplayConfig(gimbal=gimbal, frames=frames)
+    if method == "static":
+        cfg = dataclasses.replace(cfg, controller=dataclasses.replace(cfg.controller_config(), yaw_frame="vehicle"))
+    return cfg
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--scenes", nargs="*", default=list(SCENES), help=f"UAV123 sequences under DATA/UAV123 {SCENES}")
@@ -163,7 +172,7 @@ def main() -> int:
         with open_scene(SceneSpec(source=spec)) as scene:
             for gimbal in args.gimbals:
                 for method in args.methods:
-                    r = run_replay(scene, ReplayConfig(gimbal=gimbal, frames=scene.frame_count), factories[method])
+                    r = run_replay(scene, _generated_config(gimbal, method, scene.frame_count), factories[method])
                     r["scene"] = spec
                     generated.append(r)
                     log.warning("%s %s %s: targets %.2f, monitoring %.1f %%, distance %s px", spec, gimbal, method,
@@ -207,9 +216,12 @@ def main() -> int:
         lines += [
             "# Closed loop on the procedural aerial world (generated, multi-target)",
             "",
-            "`aerial-PATH:SEED:FRAMES`: a gimbal camera on a vehicle flying 30 m over the generated park (hover with "
-            "drift, orbit, transit), each view the perspective projection of the ground; ArduPilot flavour; every "
-            "method from the mount's look-down home. Cells: targets in FoV / monitoring % / centroid distance px.",
+            "`aerial-PATH:SEED:FRAMES[:ALT]`: a gimbal camera on a vehicle flying over the generated park (hover with "
+            "drift, orbit, transit; 30 m up unless ALT says otherwise), each view the perspective projection of the "
+            "ground; seed 0 (no C3Net training seed); ArduPilot flavour, the SITL streaming the world's vehicle "
+            "(ATTITUDE, positions), C3Net's and the oracle's setpoints locked to North; the static camera is fixed "
+            "to the vehicle (it turns with the nose). Every method from the mount's look-down home. Cells: targets "
+            "in FoV / monitoring % / centroid distance px.",
             "",
             "| scene | gimbal | " + " | ".join(args.methods) + " |",
             "|---|---|" + "---|" * len(args.methods),
@@ -229,7 +241,7 @@ def main() -> int:
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(text)
     if args.json_out:
-        Path(args.json_out).write_text(json.dumps(rows, indent=1))
+        Path(args.json_out).write_text(json.dumps(rows + generated, indent=1))
     print(text)
     return 0
 

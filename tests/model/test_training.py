@@ -331,3 +331,27 @@ def test_presence_only_training_leaves_the_displacement_bit_for_bit(tmp_path: Pa
     assert torch.equal(a, b[:, :2])
     r = _run_cli(["train", *TINY_RUN, "--out", str(tmp_path / "bad"), "--presence-only"])
     assert r.returncode == 2 and "presence_only needs" in r.stderr
+
+
+@pytest.mark.slow
+def test_freeze_bn_keeps_the_initial_normalisation_while_the_convolutions_learn(tmp_path: Path):
+    """--freeze-bn: a fine-tune on new data changes the weights but not batch norm's statistics or scales."""
+    from uav_tracker.model.checkpoint import load_checkpoint
+
+    r = _run_cli(["train", *TINY_RUN, "--out", str(tmp_path / "a")])
+    assert r.returncode == 0, r.stderr[-2000:]
+    init = tmp_path / "a" / "last.pt"
+    for name, extra in (("frozen", ["--freeze-bn"]), ("free", [])):
+        r = _run_cli(["train", *TINY_RUN, "--out", str(tmp_path / name), "--lr", "1e-2", "--init", str(init), *extra])
+        assert r.returncode == 0, r.stderr[-2000:]
+    states = {n: load_checkpoint(tmp_path / n / "last.pt").model.state_dict() for n in ("a", "frozen", "free")}
+    bn_keys = [k for k, m in load_checkpoint(init).model.named_modules() if isinstance(m, torch.nn.BatchNorm2d)]
+    assert bn_keys
+    for k in bn_keys:
+        for field in ("weight", "bias", "running_mean", "running_var"):
+            assert torch.equal(states["frozen"][f"{k}.{field}"], states["a"][f"{k}.{field}"]), (k, field)
+    assert not all(torch.equal(states["free"][f"{k}.running_mean"], states["a"][f"{k}.running_mean"]) for k in bn_keys)
+    convs = [k for k in states["a"] if k.endswith(".weight") and states["a"][k].ndim == 4]
+    assert any(not torch.equal(states["frozen"][k], states["a"][k]) for k in convs)  # the rest still learns
+    r = _run_cli(["train", *TINY_RUN, "--out", str(tmp_path / "bad"), "--freeze-bn"])
+    assert r.returncode == 2 and "freeze_bn keeps" in r.stderr

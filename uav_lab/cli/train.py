@@ -58,6 +58,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--fixed-share", type=float, default=None,
                    help="share of samples from dataset folders (e.g. mined hard negatives) beside scenes "
                         "(default: a folder counts as one more real source)")
+    p.add_argument("--freeze-bn", action="store_true",
+                   help="with --init: batch norm keeps the initial model's statistics and scales (fine-tunes on new "
+                        "data without shifting the old data's normalisation)")
     p.add_argument("--aerial-share", type=float, default=0.3,
                    help="share of samples from aerial sources beside the other sources (default 0.3)")
     p.add_argument("--presence", action="store_true",
@@ -126,7 +129,7 @@ def _train(args: argparse.Namespace) -> int:
         workers=args.workers, resume=args.resume, init=args.init, max_steps=args.max_steps,
         copy_paste=not args.no_copy_paste, progress=not args.no_progress,
         model=C3NetConfig(presence=args.presence), presence_weight=args.presence_weight,
-        presence_only=args.presence_only,
+        presence_only=args.presence_only, freeze_bn=args.freeze_bn,
         plateau_patience=args.plateau_patience,
         sampler=SamplerConfig(
             category_weights=(empty, rest * 3 / 7, rest * 4 / 7), paste_fraction=args.paste_fraction,

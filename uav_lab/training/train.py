@@ -70,6 +70,9 @@ class TrainConfig:
     presence_only: bool = False
     """Train the presence head alone: every other weight and batch-norm statistic stays as ``init`` left it,
     so the displacement output is bit-for-bit the initial model's."""
+    freeze_bn: bool = False
+    """Batch norm keeps the statistics and scales of ``init`` (eval mode, no gradient): a fine-tune on new
+    data (aerial windows) then cannot shift the normalisation the old data's features rely on."""
     max_steps: int | None = None
     """Stop each epoch after this many steps (tests, smoke runs)."""
     copy_paste: bool = True
@@ -85,6 +88,8 @@ class TrainConfig:
                 raise ConfigError(f"{name} must be positive, got {getattr(self, name)}")
         if self.presence_only and not self.model.presence:
             raise ConfigError("presence_only needs a model with the presence output (--presence)")
+        if self.freeze_bn and self.init is None:
+            raise ConfigError("freeze_bn keeps the initial model's batch norm: it needs --init")
         if self.val_samples < 0 or self.workers < 0:
             raise ConfigError("val_samples and workers must be >= 0")
         if not (self.lr > 0 and math.isfinite(self.lr)):
@@ -214,6 +219,10 @@ def validation_metrics(pred: np.ndarray, val: ValSet, presence_weight: float = 0
     return m
 
 
+def _batch_norms(model: torch.nn.Module) -> list[torch.nn.modules.batchnorm._BatchNorm]:
+    return [m for m in model.modules() if isinstance(m, torch.nn.modules.batchnorm._BatchNorm)]
+
+
 def cpu_has_bf16() -> bool:
     """True when the CPU has native bf16 matrix instructions (without them bf16 autocast is ~10x slower)."""
     try:
@@ -262,6 +271,10 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     if cfg.presence_only:
         for name, p in model.named_parameters():
             p.requires_grad_(name.startswith("presence_head."))
+    if cfg.freeze_bn:
+        for m in _batch_norms(model):
+            for p in m.parameters():
+                p.requires_grad_(False)
     optimizer = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=cfg.lr)
     scheduler = torch.optim.lr_scheduler.ReduceLROnPlateau(optimizer, factor=0.5, patience=cfg.plateau_patience)
     history: list[dict[str, Any]] = []
@@ -328,6 +341,9 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             for m in model.modules():
                 if m is not model and not any(m is x for x in model.presence_head.modules()):  # type: ignore[union-attr]
                     m.eval()
+        if cfg.freeze_bn:
+            for m in _batch_norms(model):
+                m.eval()
         t_ep = time.perf_counter()
         losses = []
         it = loader
