@@ -139,12 +139,10 @@ class AerialSource:
         bearing = math.degrees(math.atan2(de, dn))
         if cat == "empty":
             return -depression, bearing - pose.yaw_deg
+        from uav_lab.training.data import target_offset
+
         fov = view.fov
-        if cat == "small":
-            dx, dy = rng.normal(0.0, 0.12, size=2)
-        else:
-            r = rng.uniform(0.35, 0.95, size=2) * rng.choice([-1.0, 1.0], size=2)
-            dx, dy = (r[0], rng.uniform(-0.9, 0.9)) if rng.random() < 0.5 else (rng.uniform(-0.9, 0.9), r[1])
+        dx, dy = target_offset(cat, rng)
         # the person at (dx, dy) of the half-image from the centre: the axis points that far the other way
         pitch = -depression + dy * fov.v_deg / 2.0
         yaw = bearing - pose.yaw_deg - dx * fov.h_deg / 2.0

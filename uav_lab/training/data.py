@@ -529,12 +529,7 @@ class WindowSampler:
             return float(rng.uniform(ww / 2, fw - ww / 2)), float(rng.uniform(wh / 2, fh - wh / 2))
         t = targets[int(rng.integers(len(targets)))]
         tx, ty = t.box.centre
-        if cat == "small":
-            dx, dy = rng.normal(0.0, 0.12, size=2)
-        else:
-            r = rng.uniform(0.35, 0.95, size=2) * rng.choice([-1.0, 1.0], size=2)
-            keep = rng.random()
-            dx, dy = (r[0], rng.uniform(-0.9, 0.9)) if keep < 0.5 else (rng.uniform(-0.9, 0.9), r[1])
+        dx, dy = target_offset(cat, rng)
         # the target at offset (dx, dy) from the window centre -> the window centre is target - offset
         return tx - dx * ww / 2, ty - dy * wh / 2
 
@@ -556,6 +551,20 @@ class WindowSampler:
                     boxes[:, 0] = img.shape[1] - boxes[:, 0] - boxes[:, 2]
             img = photometric(img, rng, cfg.photometric)
         return Sample(image=img, label=label.astype(np.float32), category=cat, source=src, boxes=boxes)
+
+
+def target_offset(cat: str, rng: np.random.Generator) -> tuple[float, float]:
+    """Where a window of category ``small`` or ``large`` puts the person it is aimed at, in label units.
+
+    ``small``: near the centre (normal, sigma 0.12); ``large``: 0.35-0.95 off on one axis, anywhere on the other.
+    """
+    if cat == "small":
+        dx, dy = rng.normal(0.0, 0.12, size=2)
+        return float(dx), float(dy)
+    r = rng.uniform(0.35, 0.95, size=2) * rng.choice([-1.0, 1.0], size=2)
+    keep = rng.random()
+    dx, dy = (r[0], rng.uniform(-0.9, 0.9)) if keep < 0.5 else (rng.uniform(-0.9, 0.9), r[1])
+    return float(dx), float(dy)
 
 
 def window_boxes(truth: ViewTruth, output_size: tuple[int, int]) -> np.ndarray:
