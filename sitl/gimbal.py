@@ -37,6 +37,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from sitl.flight import wrap180
+from uav_tracker.control import wraps_yaw
 from uav_tracker.errors import ConfigError
 from uav_tracker.types import AngleLimits
 
@@ -244,7 +245,8 @@ class GimbalModel:
         self._advance(t_s)
         dt = t_s - t0
         self._pitch_rate_deg_s = (self._pitch - p0) / dt
-        self._yaw_rate_deg_s = (self._yaw - y0) / dt
+        turned = self._yaw - y0
+        self._yaw_rate_deg_s = (wrap180(turned) if wraps_yaw(self.travel) else turned) / dt
 
     def _rate_active(self, t_s: float) -> bool:
         if self._rate is None:
@@ -276,7 +278,11 @@ class GimbalModel:
             self._pitch, self._yaw = self.travel.clamp(self._target_pitch, self._target_yaw)
         else:
             self._lag(dt)
-            self._pitch, self._yaw = self.travel.clamp(self._pitch, self._yaw)
+            if wraps_yaw(self.travel):  # across +-180 the yaw goes on round, it does not stop there
+                self._pitch = self.travel.clamp(self._pitch, 0.0)[0]
+                self._yaw = wrap180(self._yaw)
+            else:
+                self._pitch, self._yaw = self.travel.clamp(self._pitch, self._yaw)
         self._t_s = t_s
 
     def _turn_lock(self, turn_deg: float, t_s: float) -> float:
@@ -309,9 +315,12 @@ class GimbalModel:
                     heading = now
                 if self._rate is None:
                     self._target_yaw = self._locked_yaw(t_i)
+            circle = wraps_yaw(self.travel)
             for axis in ("pitch", "yaw"):
                 pos = getattr(self, f"_{axis}")
                 err = getattr(self, f"_target_{axis}") - pos
+                if axis == "yaw" and circle:  # a full circle has no stop at +-180: the short way round
+                    err = wrap180(err)
                 v = err / tau if tau > 0 else err / h
                 v = min(max(v, -vmax), vmax)
                 move = v * h

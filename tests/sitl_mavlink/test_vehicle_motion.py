@@ -69,6 +69,29 @@ def test_the_realistic_gimbal_stabilises_against_the_turn_at_once_and_lags_only_
     assert follow.yaw_deg == 0.0  # relative to the nose: nothing to stabilise
 
 
+@pytest.mark.parametrize("mode", ["ideal", "realistic"])
+def test_on_a_full_circle_mount_the_lock_holds_its_direction_through_the_turn_past_180(mode):
+    """Orbiting at 30 deg/s for 12 s the nose turns 360: the body-frame yaw crosses +-180 and goes on round
+    (a realistic gimbal once stopped at -180 and slewed the long way back, losing the view for seconds)."""
+    g = GimbalModel(mode=mode, limits=FULL, params=GimbalParams(latency_s=0.0), heading_deg=_turning)
+    g.command(AngleSetpoint(-40.0, 0.0, yaw_earth_deg=0.0), t_s=0.0)
+    for k in range(1, 121):
+        g.step(k * 0.1)
+        view = (g.yaw_deg + _turning(k * 0.1) + 180.0) % 360.0 - 180.0
+        assert view == pytest.approx(0.0, abs=1e-6), k  # North all the way round
+        assert -180.0 <= g.yaw_deg < 180.0
+        assert abs(g.rates_deg_s[1] + 30.0) < 1e-6, k  # no 360 deg spike where the yaw wraps
+
+
+def test_a_realistic_step_across_180_turns_the_short_way():
+    g = GimbalModel(mode="realistic", limits=FULL, initial_yaw_deg=170.0, params=GimbalParams(latency_s=0.0))
+    g.command(AngleSetpoint(0.0, -170.0), t_s=0.0)  # 20 deg to the right, through 180
+    g.step(0.02)
+    assert g.yaw_deg > 170.0  # moving right, not back through 0
+    g.step(2.0)
+    assert g.yaw_deg == pytest.approx(-170.0, abs=1e-3)
+
+
 def test_an_earth_frame_rate_turns_the_view_not_the_gimbal_relative_to_the_vehicle():
     g = GimbalModel(mode="ideal", limits=FULL, heading_deg=_turning)
     g.command(RateSetpoint(0.0, 5.0, yaw_earth=True), t_s=0.0)
