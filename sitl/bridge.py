@@ -57,9 +57,6 @@ from sitl.mav import MavEndpoint, check_url
 from sitl.messages import (
     CMD_REQUEST_MESSAGE,
     CMD_SET_MESSAGE_INTERVAL,
-    FLAG_YAW_IN_EARTH_FRAME,
-    FLAG_YAW_IN_VEHICLE_FRAME,
-    FLAG_YAW_LOCK,
     MAV_AUTOPILOT_ARDUPILOTMEGA,
     MAV_AUTOPILOT_INVALID,
     MAV_PARAM_TYPE_REAL32,
@@ -78,6 +75,7 @@ from uav_tracker.errors import ConfigError, DataError, LinkError
 from uav_tracker.geometry.camera import CameraConfig, VirtualCamera
 from uav_tracker.geometry.rotations import euler_deg_from_quaternion
 from uav_tracker.geometry.truth import view_truth
+from uav_tracker.link.mavlink import yaw_is_earth_frame
 from uav_tracker.metrics import MonitoringMetrics
 from uav_tracker.recording import NullRecorder, Recorder, TruthRecord
 from uav_tracker.types import AngleLimits, GimbalAttitude
@@ -144,13 +142,6 @@ class _Report:
     attitude: GimbalAttitude
     arrived_ns: int
     seq: int
-
-
-def yaw_in_earth_frame(flags: int) -> bool:
-    """True when a 285's yaw is relative to North: YAW_IN_EARTH_FRAME, or (neither frame flag) YAW_LOCK."""
-    if flags & FLAG_YAW_IN_EARTH_FRAME:
-        return True
-    return not flags & FLAG_YAW_IN_VEHICLE_FRAME and bool(flags & FLAG_YAW_LOCK)
 
 
 def limits_text(lim: AngleLimits) -> str:
@@ -383,7 +374,7 @@ class CameraBridge:
         if not all(math.isfinite(v) for v in q):
             return
         roll, pitch, yaw = euler_deg_from_quaternion(q)
-        if yaw_in_earth_frame(int(msg.fields.get("flags", 0))):  # PX4 under yaw lock: relative to North
+        if yaw_is_earth_frame(int(msg.fields.get("flags", 0))):  # PX4 under yaw lock: relative to North
             delta = float(msg.fields.get("delta_yaw", math.nan))
             heading = math.degrees(delta) if math.isfinite(delta) else self._vehicle_yaw
             if heading is None:
