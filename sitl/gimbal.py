@@ -304,6 +304,7 @@ class GimbalModel:
         h = dt / n
         locked = self._earth_yaw is not None
         heading = self.heading_deg(self._t_s) if locked else 0.0
+        circle = wraps_yaw(self.travel)  # a full circle has no stop at +-180: the yaw error is the short way round
         for i in range(n):
             if locked:
                 # the stabiliser turns back against the vehicle's turn at once (it measures it); only the
@@ -315,11 +316,10 @@ class GimbalModel:
                     heading = now
                 if self._rate is None:
                     self._target_yaw = self._locked_yaw(t_i)
-            circle = wraps_yaw(self.travel)
             for axis in ("pitch", "yaw"):
                 pos = getattr(self, f"_{axis}")
                 err = getattr(self, f"_target_{axis}") - pos
-                if axis == "yaw" and circle:  # a full circle has no stop at +-180: the short way round
+                if axis == "yaw" and circle:
                     err = wrap180(err)
                 v = err / tau if tau > 0 else err / h
                 v = min(max(v, -vmax), vmax)

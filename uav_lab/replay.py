@@ -329,6 +329,7 @@ def run_replay(
             "annotation": "multi",
         }
     )
+    flown_by_scene = isinstance(sitl.flight, PathFlight)  # the aerial world flies its own vehicle
     out: dict[str, Any] = {
         **scored,
         "frames": result.frames,
@@ -353,8 +354,8 @@ def run_replay(
         "lost_s": stats.recovery.lost_s,
         "recovered": stats.recovery.recovered,
         "recovery_active": stats.recovery.presence_steps > 0,
-        "flight": "scene" if isinstance(sitl.flight, PathFlight) else config.flight.mode,
-        "flight_yaw": "scene" if isinstance(sitl.flight, PathFlight) else config.flight.yaw_mode,
+        "flight": "scene" if flown_by_scene else config.flight.mode,
+        "flight_yaw": "scene" if flown_by_scene else config.flight.yaw_mode,
         "vehicle_moves": sitl.flight.moves,
         "yaw_frame": config.controller_config().yaw_frame,
         "setpoints_locked": stats.setpoints_locked,

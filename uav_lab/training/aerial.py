@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from uav_tracker.control import wrap_deg
 from uav_tracker.errors import ConfigError
 from uav_tracker.geometry.camera import CameraConfig
 from uav_tracker.geometry.truth import ViewTruth, view_truth
@@ -42,13 +43,6 @@ EMPTY_CANDIDATES = 16
 EMPTY_REACH = 2.0
 """An empty window looks at the ground point farthest from anybody of ``EMPTY_CANDIDATES`` random ones
 within ``EMPTY_REACH`` times the altitude of the vehicle (then checked: nobody > 50 % in view)."""
-
-
-def is_aerial_spec(text: str) -> bool:
-    """True when a ``--data`` entry names the aerial world (``aerial[-PATH][:SEED[:FRAMES[:ALT]]]``)."""
-    from sitl.scenes.aerial.spec import is_aerial
-
-    return is_aerial(text)
 
 
 class AerialSource:
@@ -105,7 +99,7 @@ class AerialSource:
         for _ in range(tries):
             pitch, yaw = self._propose(view, index, cat, rng)
             pitch = float(np.clip(pitch, lim.pitch_min_deg, lim.pitch_max_deg))
-            yaw = (yaw + 180.0) % 360.0 - 180.0
+            yaw = wrap_deg(yaw)
             truth = view_truth(view.targets(index, pitch, yaw), view.window(index, pitch, yaw))
             got = _category(truth.count, truth.label.x, truth.label.y, small_max)
             best = (pitch, yaw, truth, got)
@@ -149,4 +143,4 @@ class AerialSource:
         return pitch, yaw
 
 
-__all__ = ["FOVS_DEG", "AerialSource", "is_aerial_spec"]
+__all__ = ["FOVS_DEG", "AerialSource"]

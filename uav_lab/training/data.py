@@ -74,12 +74,10 @@ class DataSpec:
 
 def parse_data_spec(text: str) -> DataSpec:
     """Parse ``PATH[@START:END]``, ``synthetic[:SEED[:FRAMES]]``, ``aerial...`` or ``DATASET_DIR[@SPLIT]``."""
-    from uav_lab.training.aerial import is_aerial_spec
-
-    if (is_aerial_spec(text) or text.startswith("aerial")) and not Path(text.partition("@")[0]).exists():
+    if text.startswith("aerial") and not Path(text.partition("@")[0]).exists():
         from sitl.scenes.aerial.spec import parse_aerial
 
-        parse_aerial(text)  # ConfigError naming the bad field
+        parse_aerial(text)  # the aerial world, or a ConfigError naming the bad field (as `scene` does)
         return DataSpec(kind="aerial", path=text)
     if text == "synthetic" or text.startswith("synthetic:"):
         parts = text.split(":")[1:]
@@ -358,6 +356,9 @@ class SamplerConfig:
             raise ConfigError(f"window_scale_range must be 0 < lo <= hi, got {self.window_scale_range}")
 
 
+VAL_CATEGORY_WEIGHTS = (0.25, 0.35, 0.4)
+"""Empty / small / large windows of the validation and evaluation sets."""
+
 NO_BOXES = np.zeros((0, 4), np.float32)
 """No person box (empty windows, fixed dataset windows)."""
 
@@ -417,8 +418,6 @@ class WindowSampler:
 
     def _ground_weights(self) -> np.ndarray:
         """Weights of the scenes and the dataset folders (see :meth:`_source_weights`)."""
-        if not self.scenes and not self.fixed:
-            return np.zeros(0)
         fixed_share = self.config.fixed_share
         if fixed_share is not None and self.fixed and self.scenes:
             scenes = self._group_weights([s.name.startswith("synthetic") for s in self.scenes])

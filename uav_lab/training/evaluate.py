@@ -19,7 +19,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from uav_lab.training.data import DataSpec, load_scene_frames
+from uav_lab.training.data import CATEGORIES, VAL_CATEGORY_WEIGHTS, DataSpec, SamplerConfig, load_scene_frames
 from uav_tracker.errors import ConfigError
 from uav_tracker.geometry.camera import CameraConfig, VirtualCamera
 from uav_tracker.geometry.truth import view_truth
@@ -93,8 +93,8 @@ def _windows(frame: np.ndarray, targets: tuple, rng: np.random.Generator, cfg: E
 def _aerial_windows(spec: DataSpec, cfg: EvalConfig) -> tuple[list[np.ndarray], list[tuple[float, float]], list]:
     """Windows of an aerial source: the gimbal pointed at people (or away), ``windows_per_frame`` per ``stride`` frames.
 
-    Categories are drawn as in validation (25 % empty, 35 % small, 40 % large); an empty window counts
-    only when no person's box touches it.
+    Categories are drawn as in validation (:data:`~uav_lab.training.data.VAL_CATEGORY_WEIGHTS`); an empty
+    window counts only when no person's box touches it.
     """
     from uav_lab.training.aerial import AerialSource
 
@@ -103,8 +103,8 @@ def _aerial_windows(spec: DataSpec, cfg: EvalConfig) -> tuple[list[np.ndarray], 
     imgs, labels, empties = [], [], []
     n = len(range(0, src.frame_count, cfg.stride)) * cfg.windows_per_frame
     for _ in range(n):
-        cat = ("empty", "small", "large")[int(rng.choice(3, p=(0.25, 0.35, 0.4)))]
-        img, truth, _got = src.window(cat, rng, small_max=0.35)
+        cat = CATEGORIES[int(rng.choice(3, p=VAL_CATEGORY_WEIGHTS))]
+        img, truth, _got = src.window(cat, rng, small_max=SamplerConfig().small_max)
         if truth.count > 0:
             imgs.append(img)
             labels.append((truth.label.x, truth.label.y))

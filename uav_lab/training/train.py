@@ -29,7 +29,7 @@ import torch
 import torch.distributed as dist
 from torch.utils.data import DataLoader, Dataset, Sampler
 
-from uav_lab.training.data import DataSpec, SamplerConfig, WindowSampler, build_sampler
+from uav_lab.training.data import VAL_CATEGORY_WEIGHTS, DataSpec, SamplerConfig, WindowSampler, build_sampler
 from uav_tracker.errors import ConfigError
 from uav_tracker.model.checkpoint import load_checkpoint, save_checkpoint
 from uav_tracker.model.config import C3NetConfig
@@ -262,7 +262,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     bundle = build_sampler(cfg.data, config=cfg.sampler, copy_paste=cfg.copy_paste, extra_plates=cfg.plates)
     val_set = None
     if is_main and cfg.val and cfg.val_samples > 0:
-        val_cfg = replace(cfg.sampler, augment=False, paste_fraction=0.0, category_weights=(0.25, 0.35, 0.4))
+        val_cfg = replace(cfg.sampler, augment=False, paste_fraction=0.0, category_weights=VAL_CATEGORY_WEIGHTS)
         vb = build_sampler(cfg.val, config=val_cfg, copy_paste=False)
         val_set = build_val_set(vb.sampler, cfg.val_samples, cfg.seed)
     log.info("data ready in %.1f s", time.perf_counter() - t_load)
