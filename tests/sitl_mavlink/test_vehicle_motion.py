@@ -172,6 +172,15 @@ def test_the_autopilot_streams_the_vehicles_attitude_and_position(sitl_factory, 
     assert sitl.manager.stream_interval_s(30) == pytest.approx(0.05)
 
 
+def _status_after_command(client, start):
+    """The first 285 certainly built after the command: the stream thread builds a status under the SITL's
+    lock and sends it after, so one built just before the command was applied can still arrive after the ACK."""
+    stale = client.wait_for(lambda m: m.get_type() == "GIMBAL_DEVICE_ATTITUDE_STATUS", start=start)
+    return client.wait_for(
+        lambda m: m.get_type() == "GIMBAL_DEVICE_ATTITUDE_STATUS" and m.time_boot_ms > stale.time_boot_ms, start=start
+    )
+
+
 @pytest.mark.parametrize("flavour", ["px4", "ardupilot"])
 def test_yaw_lock_holds_the_view_while_the_vehicle_turns_and_follow_turns_with_it(sitl_factory, flavour):
     sitl, client = sitl_factory(TexturedScene(frames=100_000), flavour=flavour, flight=TURNING, limits="autopilot")
@@ -179,7 +188,7 @@ def test_yaw_lock_holds_the_view_while_the_vehicle_turns_and_follow_turns_with_i
     assert client.command_long(1001, *CLIENT, -1, -1, 0, 0, dev).result == 0
     assert client.command_long(1000, -5.0, 20.0, NAN, NAN, YAW_LOCK, 0, dev).result == 0
     start = client.mark()
-    first = client.wait_for(lambda m: m.get_type() == "GIMBAL_DEVICE_ATTITUDE_STATUS", start=start)
+    first = _status_after_command(client, start)
     later = client.wait_for(  # 1.5 s on: the vehicle turned 45 deg more
         lambda m: m.get_type() == "GIMBAL_DEVICE_ATTITUDE_STATUS" and m.time_boot_ms > first.time_boot_ms + 1500,
         start=start,
@@ -201,7 +210,7 @@ def test_yaw_lock_holds_the_view_while_the_vehicle_turns_and_follow_turns_with_i
 
     assert client.command_long(1000, -5.0, 20.0, NAN, NAN, 0, 0, dev).result == 0  # follow
     start = client.mark()
-    first = client.wait_for(lambda m: m.get_type() == "GIMBAL_DEVICE_ATTITUDE_STATUS", start=start)
+    first = _status_after_command(client, start)
     later = client.wait_for(
         lambda m: m.get_type() == "GIMBAL_DEVICE_ATTITUDE_STATUS" and m.time_boot_ms > first.time_boot_ms + 1500,
         start=start,
