@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import subprocess
@@ -355,3 +356,42 @@ def test_freeze_bn_keeps_the_initial_normalisation_while_the_convolutions_learn(
     assert any(not torch.equal(states["frozen"][k], states["a"][k]) for k in convs)  # the rest still learns
     r = _run_cli(["train", *TINY_RUN, "--out", str(tmp_path / "bad"), "--freeze-bn"])
     assert r.returncode == 2 and "freeze_bn keeps" in r.stderr
+
+
+def test_cosine_schedule_warms_up_then_decays_to_one_percent():
+    from uav_lab.training.train import cosine_factor
+
+    total, warm = 100, 10
+    f = [cosine_factor(k, total, warm) for k in range(total + 1)]
+    assert f[0] == pytest.approx(0.1) and f[9] == pytest.approx(1.0)  # linear warm-up
+    assert f[10] == pytest.approx(1.0) and all(a >= b for a, b in itertools.pairwise(f[10:]))  # then only down
+    assert f[55] == pytest.approx(0.505, abs=1e-6) and f[total] == pytest.approx(0.01)
+
+
+@pytest.mark.slow
+def test_ema_weights_are_what_best_pt_holds_and_resume_keeps_the_average(tmp_path: Path):
+    """--ema: best.pt / last_ema.pt hold the averaged weights (between the start and the last raw weights)."""
+    from uav_tracker.model.checkpoint import load_checkpoint
+
+    r = _run_cli(["train", *TINY_RUN, "--out", str(tmp_path / "a")])
+    assert r.returncode == 0, r.stderr[-2000:]
+    init = tmp_path / "a" / "last.pt"
+    run = [*TINY_RUN, "--out", str(tmp_path / "e"), "--init", str(init), "--lr", "1e-2", "--ema", "0.9",
+           "--schedule", "cosine", "--warmup-epochs", "0"]
+    r = _run_cli(["train", *run])
+    assert r.returncode == 0, r.stderr[-2000:]
+    start = load_checkpoint(init).model.state_dict()
+    raw = load_checkpoint(tmp_path / "e" / "last.pt").model.state_dict()
+    ema = load_checkpoint(tmp_path / "e" / "last_ema.pt").model.state_dict()
+    best = load_checkpoint(tmp_path / "e" / "best.pt").model.state_dict()
+    k = next(k for k in raw if k.endswith(".weight") and raw[k].ndim == 4)
+    assert torch.equal(best[k], ema[k]) and not torch.equal(ema[k], raw[k])
+    # 3 steps at decay 0.9 from the initial weights: the average moved less than the raw weights did
+    assert float((ema[k] - start[k]).norm()) < float((raw[k] - start[k]).norm())
+    args = list(run)
+    args[args.index("--epochs") + 1] = "2"
+    r = _run_cli(["train", *args, "--resume"])
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "ema" in load_checkpoint(tmp_path / "e" / "last.pt", with_training=True).training
+    r = _run_cli(["train", *TINY_RUN, "--out", str(tmp_path / "bad"), "--ema", "1.5"])
+    assert r.returncode == 2 and "ema decay" in r.stderr

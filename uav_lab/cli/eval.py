@@ -17,11 +17,23 @@ EPILOG = """examples:
       --out reports/eval
   uav-tracker eval --methods c3net,hog --scenes synthetic:0:60 --tables 3 --jobs 1   # a quick look
   uav-tracker eval --scenes ../shared/data/MOT15/TUD-Stadtmitte --still ../shared/data/MOT15/TUD-Stadtmitte@0:60
+  # the fixed generalisation suite (issue 19): a candidate beside the shipped model and every baseline
+  uav-tracker eval --suite generalisation --model cand=runs/x/best.onnx --out reports/suite
+  uav-tracker eval --suite generalisation --methods c3net,c3net:cand,oracle --model cand=runs/x/best.onnx
+
+--suite generalisation: TUD-Stadtmitte, PETS2009 S2L2 frames 370-435, PETS2009 S1L1-1 frames 150-220,
+synthetic seeds 900-904 (default, default, crowded, sparse, groups) and the stranding scenario, every UAV123
+clip (single-target metrics) and the aerial orbit; closed loop on both gimbals, held-out still windows, presence,
+recovery timing, speed, issue 19's targets and the ship rule for each candidate (suite.md, suite.json). The
+scenes are frozen (uav_lab/eval/suite_fingerprints.json; a changed generator is refused). Results of every job
+but Table 4's timings are cached under --cache, keyed by the job, the model files' bytes, the scene and the code:
+a second model costs its own jobs only (first run ~15 min on 2 cores, a new candidate ~3 min).
 
 SCENES (comma-separated): S2L2 and TUD (under --data-root), synthetic[:SEED[:FRAMES]] (default 300 frames)
 or any MOT folder (img/ + gt.txt). Table 2 uses each scene's held-out windows (S2L2: frames 300-359 and
 370-435, the model card's validation and test ranges) unless --still names the sources.
-Methods: c3net (the shipped model or --model), hog (SVM-HOG + SORT), tinyyolo (YOLOv3-tiny + SORT),
+Methods: c3net (the shipped model or --model PATH), c3net:NAME (the model --model NAME=PATH names),
+hog (SVM-HOG + SORT), tinyyolo (YOLOv3-tiny + SORT),
 pdn (the PDN trained here, models/pdn.onnx or --pdn-model, + SORT), oracle (true centroid), static (camera
 never moves).
 """
@@ -67,7 +79,14 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"parallel worker processes (default: the CPU count, {os.cpu_count()})")
     p.add_argument("--data-root", type=Path, default=None,
                    help="where S2L2 and TUD live (default $UAV_TRACKER_DATA or ../shared/data)")
-    p.add_argument("--model", default=None, help="C3Net ONNX model (default: the shipped models/c3net.onnx)")
+    p.add_argument("--model", action="append", default=None, metavar="[NAME=]PATH",
+                   help="C3Net ONNX model: PATH replaces the shipped one as method c3net; NAME=PATH adds method "
+                        "c3net:NAME beside it (repeatable; added to the default --methods)")
+    p.add_argument("--suite", default=None, choices=("generalisation",),
+                   help="run a fixed suite instead of --scenes/--still (see below)")
+    p.add_argument("--cache", type=Path, default=None,
+                   help="result cache of --suite (default $XDG_CACHE_HOME/uav-tracker/eval or ~/.cache/...)")
+    p.add_argument("--no-cache", action="store_true", help="--suite: run every job, read and write no cache")
     p.add_argument("--yolo-dir", default=str(repo.parent / "shared" / "models" / "yolov3-tiny"),
                    help="folder with yolov3-tiny.cfg + yolov3-tiny.weights (default ../shared/models/yolov3-tiny)")
     p.add_argument("--yolo-cfg", default=None, help="YOLOv3-tiny cfg file (overrides --yolo-dir's)")
@@ -95,9 +114,20 @@ def settings_from_args(args: argparse.Namespace) -> EvalSettings:
         tables = tuple(int(t) for t in _csv(args.tables))
     except ValueError as e:
         raise ConfigError(f"--tables must be numbers among 2,3,4, got {args.tables!r}") from e
+    model, named = parse_models(args.model or [])
+    methods = _csv(args.methods)
+    if args.methods == DEFAULT_METHODS:  # the default list gains every named model, beside the shipped one
+        methods[1:1] = [f"c3net:{n}" for n, _ in named]
+    if args.suite:
+        from uav_lab.eval.suite import available, suite_scenes
+
+        scenes, _missing = available(suite_scenes(args.suite, data_root))
+    else:
+        scenes = tuple(parse_scene(s, data_root) for s in _csv(args.scenes))
     return EvalSettings(
-        methods=tuple(_csv(args.methods)),
-        scenes=tuple(parse_scene(s, data_root) for s in _csv(args.scenes)),
+        methods=tuple(methods),
+        scenes=scenes,
+        suite=args.suite,
         out=args.out,
         still=tuple(parse_still(s) for s in args.still) if args.still else None,
         gimbals=tuple(_csv(args.gimbals)),
@@ -105,7 +135,7 @@ def settings_from_args(args: argparse.Namespace) -> EvalSettings:
         frames=args.frames,
         tables=tables,
         jobs=args.jobs,
-        method_settings=MethodSettings(model=args.model, yolo_dir=args.yolo_dir, yolo_cfg=args.yolo_cfg,
+        method_settings=MethodSettings(model=model, models=named, yolo_dir=args.yolo_dir, yolo_cfg=args.yolo_cfg,
                                        yolo_weights=args.yolo_weights, pdn_model=args.pdn_model),
         windows_per_frame=args.windows,
         still_stride=args.stride,
@@ -116,18 +146,70 @@ def settings_from_args(args: argparse.Namespace) -> EvalSettings:
     )
 
 
+def parse_models(items: list[str]) -> tuple[str | None, tuple[tuple[str, str], ...]]:
+    """``--model`` values: the one bare PATH (method ``c3net``) and the ``NAME=PATH`` pairs (``c3net:NAME``)."""
+    from uav_tracker.errors import ConfigError
+
+    bare, named = [], []
+    for item in items:
+        name, sep, path = item.partition("=")
+        if not sep:
+            bare.append(item)
+            continue
+        if not name or not name.replace("-", "").replace("_", "").isalnum():
+            raise ConfigError(f"--model {item!r}: NAME must be letters, digits, - or _ (NAME=PATH)")
+        if any(n == name for n, _ in named):
+            raise ConfigError(f"--model: the name {name!r} is given twice")
+        named.append((name, path))
+    if len(bare) > 1:
+        raise ConfigError(f"--model: at most one bare PATH (the c3net method); name the others NAME=PATH: {bare}")
+    for path in [*bare, *(p for _, p in named)]:
+        if not Path(path).is_file():
+            raise ConfigError(f"--model {path}: no such model file")
+    return (bare[0] if bare else None), tuple(named)
+
+
+def default_cache() -> Path:
+    """``$XDG_CACHE_HOME/uav-tracker/eval`` (``~/.cache/uav-tracker/eval``)."""
+    root = os.environ.get("XDG_CACHE_HOME")
+    return (Path(root) if root else Path.home() / ".cache") / "uav-tracker" / "eval"
+
+
 def main(args: argparse.Namespace, argv: list[str] | None = None) -> int:
     """Run the evaluation; print where the report is and the check lines. Exit 1 if a job failed."""
     from uav_lab.eval.report import markdown
     from uav_lab.eval.runner import run_eval
 
     settings = settings_from_args(args)
+    if settings.suite:
+        return _suite(args, settings, argv if argv is not None else sys.argv[2:])
     report = run_eval(settings, progress=not args.no_progress, argv=argv if argv is not None else sys.argv[2:])
     text = markdown(report, [])
     checks = text.split("## Checks (issue 10)", 1)
     print(f"wrote {settings.out / 'report.md'}, {settings.out / 'report.json'} ({report['wall_s']:.0f} s)")
     if len(checks) == 2:
         print(checks[1].strip())
+    for e in report["errors"]:
+        print(f"FAILED: {e}", file=sys.stderr)
+    return 1 if report["errors"] else 0
+
+
+def _suite(args: argparse.Namespace, settings: EvalSettings, argv: list[str]) -> int:
+    from uav_lab.eval.cache import ResultCache
+    from uav_lab.eval.suite import available, suite_scenes
+    from uav_lab.eval.suite_run import run_suite
+
+    _, missing = available(suite_scenes(settings.suite or "", args.data_root or default_data_root()))
+    for m in missing:
+        print(f"not run (data not here): {m}", file=sys.stderr)
+    cache = ResultCache(None if args.no_cache else (args.cache or default_cache()))
+    report = run_suite(settings, settings.scenes, missing, cache, progress=not args.no_progress, argv=argv)
+    print(f"wrote {settings.out / 'suite.md'}, {settings.out / 'suite.json'} ({report['wall_s']:.0f} s, "
+          f"{report['jobs_run']} jobs run, {report['jobs_from_cache']} from {cache.root})")
+    for m, checks in report["targets"].items():
+        print(f"{m}: {sum(1 for c in checks if c['ok'])} of {len(checks)} issue-19 targets met")
+    for s in report["ship"]:
+        print(f"ship rule {s['candidate']} vs c3net: {'passes' if s['ok'] else 'fails: ' + '; '.join(s['worse'])}")
     for e in report["errors"]:
         print(f"FAILED: {e}", file=sys.stderr)
     return 1 if report["errors"] else 0

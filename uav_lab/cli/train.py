@@ -73,6 +73,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--plateau-patience", type=int, default=2,
                    help="epochs without a better validation loss before the learning rate halves (default 2); "
                         "it never stops training")
+    p.add_argument("--schedule", choices=("plateau", "cosine"), default="plateau",
+                   help="learning rate: plateau (halve after --plateau-patience epochs without a better validation "
+                        "loss; default) or cosine (one cosine decay to 1%% over --epochs after --warmup-epochs)")
+    p.add_argument("--warmup-epochs", type=float, default=1.0, help="cosine: linear warm-up epochs (default 1)")
+    p.add_argument("--ema", type=float, default=None, metavar="DECAY",
+                   help="keep an exponential moving average of the weights (e.g. 0.999); validation, best.pt and "
+                        "last_ema.pt use it")
+    p.add_argument("--channels", default=None, metavar="C1,...,C6",
+                   help="filters per conv block (default the shipped 16,24,32,48,48,48); a wider network for the "
+                        "capacity sweep")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=_train)
 
@@ -119,6 +129,19 @@ def _train(args: argparse.Namespace) -> int:
 
     empty = args.empty_fraction
     rest = 1.0 - empty
+    model_cfg = C3NetConfig(presence=args.presence)
+    if args.channels:
+        from dataclasses import replace
+
+        from uav_tracker.errors import ConfigError
+
+        try:
+            channels = tuple(int(c) for c in args.channels.split(","))
+        except ValueError as e:
+            raise ConfigError(f"--channels must be comma-separated integers, got {args.channels!r}") from e
+        if len(channels) != len(model_cfg.channels):
+            raise ConfigError(f"--channels needs {len(model_cfg.channels)} values, got {len(channels)}")
+        model_cfg = replace(model_cfg, channels=channels)
     cfg = TrainConfig(
         data=tuple(parse_data_spec(s) for s in args.data),
         val=tuple(parse_data_spec(s) for s in args.val),
@@ -128,7 +151,8 @@ def _train(args: argparse.Namespace) -> int:
         bf16=None if args.precision == "auto" else args.precision == "bf16",
         workers=args.workers, resume=args.resume, init=args.init, max_steps=args.max_steps,
         copy_paste=not args.no_copy_paste, progress=not args.no_progress,
-        model=C3NetConfig(presence=args.presence), presence_weight=args.presence_weight,
+        model=model_cfg, presence_weight=args.presence_weight, schedule=args.schedule,
+        warmup_epochs=args.warmup_epochs, ema=args.ema,
         presence_only=args.presence_only, freeze_bn=args.freeze_bn,
         plateau_patience=args.plateau_patience,
         sampler=SamplerConfig(

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from uav_lab.eval.config import SceneRef
-from uav_lab.eval.methods import MethodSettings, steering_factory
+from uav_lab.eval.methods import MethodSettings, base_method, steering_factory
 from uav_tracker.geometry.camera import CameraConfig
 from uav_tracker.recording import NullRecorder, StepRecord, TruthRecord
 
@@ -38,11 +38,14 @@ class TraceRecorder(NullRecorder):
         self.visible: dict[int, int] = {}
         self.distance_px: dict[int, float | None] = {}
         self.total_ms: list[float] = []
+        self.recovery: list[tuple[int, str]] = []
+        """``(frame_index, recovery state)`` of every controller step, in order."""
 
     def record_step(self, t_ns: int, step: StepRecord) -> None:
         total = step.latency_ms.get("total") if step.latency_ms else None
         if total is not None and math.isfinite(total):
             self.total_ms.append(float(total))
+        self.recovery.append((int(step.frame_index), str(step.recovery_state)))
 
     def record_truth(self, t_ns: int, truth: TruthRecord) -> None:
         k = int(truth.frame_index)
@@ -79,16 +82,78 @@ class ClosedLoopJob:
     @property
     def cost(self) -> float:
         n = self.frames or self.scene.frames or 400
-        return n * METHOD_COST.get(self.method, 2.0)
+        return n * METHOD_COST.get(base_method(self.method), 2.0)
+
+
+LOST_STATES = frozenset({"holding", "homing", "home", "scanning"})
+"""Recovery states that mean "the target is lost" (:class:`uav_tracker.recovery.RecoveryState`)."""
+RECOVERY_DEADLINE_S = 2.0
+"""Recovery must start within this long of the view emptying (issue 19)."""
+
+
+def recovery_timing(visible: dict[int, int], steps: list[tuple[int, str]], fps: float,
+                    deadline_s: float = RECOVERY_DEADLINE_S) -> dict[str, Any]:
+    """When lost-target recovery started, against when the view emptied (SITL ground truth).
+
+    A *start* is a step whose recovery state is lost (:data:`LOST_STATES`) after one that was not; a
+    *false start* is one on a frame where a target was visible. An *empty spell* is a run of frames with
+    nobody visible after someone was; it *needs* recovery when it lasts longer than ``deadline_s`` or
+    recovery started in it, and is *missed* when no start came within ``deadline_s`` of its first frame.
+    """
+    starts, was_lost = [], False
+    for k, state in steps:
+        lost = state in LOST_STATES
+        if lost and not was_lost:
+            starts.append(k)
+        was_lost = lost
+    false_starts = [k for k in starts if visible.get(k, 0) > 0]
+    frames = sorted(visible)
+    spells: list[tuple[int, int]] = []  # [first, last] frames with nobody visible, after someone was
+    seen, open_at = False, None
+    for k in frames:
+        if visible[k] > 0:
+            if open_at is not None:
+                spells.append((open_at, k - 1))
+            seen, open_at = True, None
+        elif seen and open_at is None:
+            open_at = k
+    if open_at is not None:
+        spells.append((open_at, frames[-1]))
+    needed, delays, missed = 0, [], 0
+    for a, b in spells:
+        inside = [k for k in starts if a <= k <= b]
+        if (b - a + 1) / fps <= deadline_s and not inside:
+            continue
+        needed += 1
+        delay = (inside[0] - a) / fps if inside else None
+        if delay is None or delay > deadline_s:
+            missed += 1
+        if delay is not None:
+            delays.append(delay)
+    return {"starts": len(starts), "false_starts": len(false_starts), "empty_spells": needed, "missed": missed,
+            "delays_s": delays, "first_false_start_frame": false_starts[0] if false_starts else None}
 
 
 def open_scene_ref(ref: SceneRef) -> Any:
-    """Open the scene ``ref`` names (``sitl.scenes.open_scene``)."""
-    from sitl.scenes import SceneSpec, open_scene
+    """Open the scene ``ref`` names (``sitl.scenes.open_scene``; a frame range through ``RangeScene``)."""
+    from sitl.scenes import STRANDING, SceneSpec, open_scene
 
-    if ref.is_synthetic:
-        return open_scene(SceneSpec(source="synthetic", seed=ref.seed, frames=ref.frames))
-    return open_scene(SceneSpec(source=ref.source))
+    if ref.is_synthetic or ref.source == STRANDING:
+        from sitl.scenes.synth.stranding import STRANDING_FRAMES
+        from sitl.scenes.synthetic import SyntheticConfig, SyntheticScene
+
+        extra: dict[str, Any] = dict(ref.synthetic)
+        default = SyntheticConfig().frames
+        if ref.source == STRANDING:
+            extra["scenario"], default = "stranding", STRANDING_FRAMES
+        scene = SyntheticScene(SyntheticConfig(seed=ref.seed, frames=ref.frames or default, **extra))
+    else:
+        scene = open_scene(SceneSpec(source=ref.source, fps=ref.fps))
+    if ref.start is not None or ref.end is not None:
+        from sitl.scenes.ranged import RangeScene
+
+        return RangeScene(scene, ref.start or 0, ref.end)
+    return scene
 
 
 def run_closed_loop(job: ClosedLoopJob) -> dict[str, Any]:
@@ -104,6 +169,7 @@ def run_closed_loop(job: ClosedLoopJob) -> dict[str, Any]:
         n = scene.frame_count if job.frames is None else min(job.frames, scene.frame_count)
         config = ReplayConfig(flavour=job.flavour, gimbal=job.gimbal, frames=n, camera=camera)
         result = run_replay(scene, config, factory, trace)
+        fps = scene.fps
     finally:
         scene.close()
     steps = np.asarray(trace.total_ms)
@@ -112,9 +178,13 @@ def run_closed_loop(job: ClosedLoopJob) -> dict[str, Any]:
         "gimbal": job.gimbal,
         "flavour": job.flavour,
         "method": job.method,
-        "avg_targets_in_fov": result["avg_targets_in_fov"],
-        "monitoring_time": result["monitoring_time"],
-        "avg_centroid_distance_px": result["avg_centroid_distance_px"],
+        "annotation": result.get("annotation", "multi"),
+        "avg_targets_in_fov": result.get("avg_targets_in_fov"),
+        "monitoring_time": result.get("monitoring_time"),
+        "avg_centroid_distance_px": result.get("avg_centroid_distance_px"),
+        "target_in_fov_pct": result.get("target_in_fov_pct"),
+        "target_distance_px": result.get("target_distance_px"),
+        "recovery": recovery_timing(trace.visible, trace.recovery, fps),
         "frames": result["frames"],
         "fps": result["fps"],
         "holds": result.get("holds"),

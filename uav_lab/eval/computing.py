@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from uav_lab.eval.methods import MethodSettings, model_bytes
+from uav_lab.eval.methods import MethodSettings, base_method, model_bytes
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -63,10 +63,10 @@ def _build(method: str, settings: MethodSettings, threads: int) -> Any:
     import cv2
 
     cv2.setNumThreads(threads)
-    if method == "c3net":
+    if base_method(method) == "c3net":
         from uav_tracker.steering import C3NetSteering
 
-        return C3NetSteering.from_path(settings.model, threads=threads)
+        return C3NetSteering.from_path(settings.c3net_model(method), threads=threads)
     from uav_tracker.perception.methods import detector_steering
 
     return detector_steering(method, settings.detector_config(threads))

@@ -30,22 +30,50 @@ GIMBALS = ("ideal", "realistic")
 
 @dataclass(frozen=True, kw_only=True)
 class SceneRef:
-    """One sequence: a MOT folder (``source`` is its path) or ``synthetic`` with a seed and length."""
+    """One sequence, in a form every worker process can open again.
+
+    ``source`` is a MOT folder path, ``synthetic`` (the procedural plaza, ``seed`` / ``frames`` and the
+    :class:`~sitl.scenes.synth.config.SyntheticConfig` overrides ``synthetic``), ``synthetic-stranding``
+    (its lost-target scenario) or an aerial world (``aerial-hover:0:200``). ``start`` / ``end`` cut a
+    frame range out of a MOT folder (closed loop and still windows alike); ``fps`` overrides a folder's
+    frame rate. ``leaves``: the people being followed leave the view (lost-target recovery must start).
+    ``still``: the sequence also gives still windows (Table 2); single-target scenes do not (their other
+    people are not labelled).
+    """
 
     name: str
     source: str
     seed: int = 0
     frames: int | None = None
+    start: int | None = None
+    end: int | None = None
+    fps: float | None = None
+    synthetic: tuple[tuple[str, float], ...] = ()
+    leaves: bool = False
+    still: bool = True
 
     @property
     def is_synthetic(self) -> bool:
         return self.source == "synthetic"
 
+    @property
+    def is_generated(self) -> bool:
+        """The generator drew it (every person is boxed, so an empty view is truly empty)."""
+        from sitl.scenes import STRANDING
+
+        return self.source in ("synthetic", STRANDING) or self.source.startswith("aerial")
+
     def still_specs(self) -> list[DataSpec]:
         """The held-out window sources of this sequence (Table 2)."""
+        if not self.still:
+            return []
+        if self.source.startswith("aerial"):
+            return [DataSpec(kind="aerial", path=self.source)]
         if self.is_synthetic:
             n = min(self.frames or SYNTHETIC_FRAMES, SYNTHETIC_STILL_FRAMES)
-            return [DataSpec(kind="synthetic", seed=self.seed, frames=n)]
+            return [DataSpec(kind="synthetic", seed=self.seed, frames=n, synthetic=self.synthetic)]
+        if self.start is not None or self.end is not None:
+            return [DataSpec(kind="mot", path=self.source, start=self.start, end=self.end)]
         if Path(self.source).name == "S2L2":
             return [DataSpec(kind="mot", path=self.source, start=a, end=b) for a, b in S2L2_HELD_OUT]
         return [DataSpec(kind="mot", path=self.source)]
@@ -94,9 +122,11 @@ class EvalSettings:
     computing_warmup: int = 10
     computing_threads: tuple[int, ...] = (1, 2)
     figures: bool = True
+    suite: str | None = None
+    """A fixed suite's name (:mod:`uav_lab.eval.suite`): its scenes, still sources and report."""
 
     def __post_init__(self) -> None:
-        check_methods(self.methods)
+        check_methods(self.methods, self.method_settings)
         if not self.scenes and (3 in self.tables or (2 in self.tables and self.still is None)):
             raise ConfigError("no scene given")
         for g in self.gimbals:

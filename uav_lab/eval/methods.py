@@ -3,6 +3,10 @@
 Jobs cross process boundaries, so a method travels as its name plus :class:`MethodSettings`
 (plain paths and numbers) and is built where it runs, for the closed loop by
 :func:`uav_lab.replay.steering_factory` (the one that ``replay`` uses).
+
+C3Net may run as several models side by side: ``c3net`` is the shipped model (or ``--model PATH``),
+``c3net:NAME`` the model ``--model NAME=PATH`` names (:attr:`MethodSettings.models`), e.g. a candidate
+beside the shipped one in one run.
 """
 
 from __future__ import annotations
@@ -39,6 +43,19 @@ class MethodSettings:
     """PDN ONNX file (None: the shipped ``models/pdn.onnx``)."""
     threads: int = 1
     """Inference threads of each job (onnxruntime; OpenCV's are set per worker process)."""
+    models: tuple[tuple[str, str], ...] = ()
+    """``(NAME, PATH)`` of the extra C3Net models, run as the methods ``c3net:NAME``."""
+
+    def c3net_model(self, method: str) -> str | None:
+        """The ONNX file of the C3Net method ``method`` (``c3net`` or ``c3net:NAME``); None: the shipped one."""
+        if method == "c3net":
+            return self.model
+        name = method.partition(":")[2]
+        for n, path in self.models:
+            if n == name:
+                return path
+        known = ", ".join(f"c3net:{n}" for n, _ in self.models) or "none (give --model NAME=PATH)"
+        raise ConfigError(f"unknown C3Net model {method!r}; named models: {known}")
 
     def detector_config(self, threads: int | None = None) -> DetectorMethodConfig:
         """The perception package's config for these paths."""
@@ -51,11 +68,24 @@ class MethodSettings:
         )
 
 
-def check_methods(methods: list[str] | tuple[str, ...]) -> tuple[str, ...]:
-    """``methods`` if every name is known; ConfigError naming the first one that is not."""
+def base_method(method: str) -> str:
+    """The kind of ``method``: ``c3net`` for every C3Net model (``c3net:NAME``), else the name itself."""
+    return "c3net" if method.startswith("c3net:") else method
+
+
+def check_methods(methods: list[str] | tuple[str, ...], settings: MethodSettings | None = None) -> tuple[str, ...]:
+    """``methods`` if every name is known; ConfigError naming the first one that is not.
+
+    ``c3net:NAME`` is known when ``settings`` names that model (without settings, any NAME passes).
+    """
     for m in methods:
-        if m not in METHODS:
-            raise ConfigError(f"unknown method {m!r}; available: {', '.join(METHODS)}")
+        if base_method(m) not in METHODS:
+            raise ConfigError(f"unknown method {m!r}; available: {', '.join(METHODS)} (and c3net:NAME with "
+                              "--model NAME=PATH)")
+        if m.startswith("c3net:") and settings is not None:
+            settings.c3net_model(m)
+    if len(set(methods)) != len(methods):
+        raise ConfigError(f"a method is named twice in {', '.join(methods)}")
     if not methods:
         raise ConfigError("no method given")
     return tuple(methods)
@@ -65,8 +95,9 @@ def steering_factory(method: str, settings: MethodSettings, *, threads: int | No
     """The replay's steering factory for ``method`` (model files are loaded now: errors come early)."""
     from uav_lab.replay import steering_factory as replay_factory
 
+    model = settings.c3net_model(method) if base_method(method) == "c3net" else settings.model
     return replay_factory(
-        method, model=settings.model, threads=settings.threads, detectors=settings.detector_config(threads)
+        base_method(method), model=model, threads=settings.threads, detectors=settings.detector_config(threads)
     )
 
 
@@ -80,10 +111,10 @@ def still_predictor(method: str, settings: MethodSettings) -> StillPredictor:
         return lambda images, labels: np.asarray(labels, np.float32).reshape(-1, 2)
     if method == "static":
         return lambda images, labels: np.zeros((len(images), 2), np.float32)
-    if method == "c3net":
+    if base_method(method) == "c3net":
         from uav_tracker.model.predictor import load_predictor
 
-        predictor = load_predictor(settings.model, threads=settings.threads)
+        predictor = load_predictor(settings.c3net_model(method), threads=settings.threads)
 
         def c3net(images: list[np.ndarray], labels: np.ndarray) -> np.ndarray:
             if not images:
@@ -109,10 +140,10 @@ def still_predictor(method: str, settings: MethodSettings) -> StillPredictor:
 
 def model_bytes(method: str, settings: MethodSettings) -> int:
     """Size on disk of the method's model (Table 4): ONNX file, SVM weights or Darknet weights."""
-    if method == "c3net":
+    if base_method(method) == "c3net":
         from uav_tracker.model.predictor import DEFAULT_MODEL_PATH
 
-        return Path(settings.model or DEFAULT_MODEL_PATH).stat().st_size
+        return Path(settings.c3net_model(method) or DEFAULT_MODEL_PATH).stat().st_size
     if method in DETECTOR_METHODS:
         return build_detector(method, settings.detector_config()).model_bytes
     return 0

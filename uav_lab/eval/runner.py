@@ -23,7 +23,7 @@ import numpy as np
 from uav_lab.eval.closed_loop import ClosedLoopJob, open_scene_ref, run_closed_loop
 from uav_lab.eval.computing import ComputingJob, measure_in_subprocess
 from uav_lab.eval.config import EvalSettings, SceneRef
-from uav_lab.eval.methods import PERCEPTION_METHODS, steering_factory
+from uav_lab.eval.methods import PERCEPTION_METHODS, base_method, steering_factory
 from uav_lab.eval.still import StillJob, run_still
 from uav_lab.training.evaluate import EvalConfig
 from uav_tracker.geometry.camera import CameraConfig, VirtualCamera
@@ -34,10 +34,10 @@ Job = StillJob | ClosedLoopJob
 
 
 def run_job(job: Job) -> dict[str, Any]:
-    """Run one Table 2 or Table 3 job (in whatever process calls it)."""
-    if isinstance(job, StillJob):
-        return run_still(job)
-    return run_closed_loop(job)
+    """Run one Table 2 or Table 3 job (in whatever process calls it); ``_label`` names the job in the result."""
+    out = run_still(job) if isinstance(job, StillJob) else run_closed_loop(job)
+    out["_label"] = job.label
+    return out
 
 
 def _init_worker(cv_threads: int) -> None:
@@ -126,7 +126,7 @@ def computing_frames(settings: EvalSettings, path: Path) -> Path:
 
 def run_computing(settings: EvalSettings, frames_path: Path, *, progress: bool = True) -> tuple[list[dict], list[str]]:
     """Table 4: every perception method of ``settings`` in its own fresh process, one after the other."""
-    methods = [m for m in settings.methods if m in PERCEPTION_METHODS]
+    methods = [m for m in settings.methods if base_method(m) in PERCEPTION_METHODS]
     rows, errors = [], []
     bar = _bar(len(methods), "table 4", progress)
     try:
@@ -159,6 +159,8 @@ def run_eval(settings: EvalSettings, *, progress: bool = True, argv: list[str] |
     method_info = {m: steering_factory(m, settings.method_settings)(None).run_info() for m in settings.methods}
     jobs = build_jobs(settings)
     results, errors = run_jobs(jobs, settings.jobs, progress=progress)
+    for r in results:
+        r.pop("_label", None)
     still = [r for r in results if "mean_x" in r]
     loop = [r for r in results if "avg_targets_in_fov" in r]
     comp: list[dict] = []

@@ -6,7 +6,9 @@ runs without the WMA; a detector answers with the centroid of its boxes on that 
 tracking history); the oracle is the label itself and the static camera (0, 0), as references.
 Columns: mean and max |error| in x and y, steering-sign agreement on components whose true |label|
 is at least 0.2 (as ``uav-tracker evaluate``), the share of windows with no output (a detector that
-found nobody), and the largest |output| on empty windows (ideal 0).
+found nobody), and the largest |output| on empty windows (ideal 0) with its 99th percentile. A C3Net
+model with a presence output also gets its AUROC: how well presence ranks the windows with a visible
+target above the empty ones (1 = perfectly, 0.5 = chance).
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from uav_lab.eval.methods import MethodSettings, still_predictor
+from uav_lab.eval.methods import MethodSettings, base_method, still_predictor
 from uav_lab.eval.windows import still_windows
 from uav_lab.training.data import DataSpec
 from uav_lab.training.evaluate import EvalConfig
@@ -40,7 +42,7 @@ class StillJob:
 
     @property
     def cost(self) -> float:
-        return 50.0 * {"hog": 30.0, "tinyyolo": 20.0, "pdn": 2.0}.get(self.method, 1.0)
+        return 50.0 * {"hog": 30.0, "tinyyolo": 20.0, "pdn": 2.0}.get(base_method(self.method), 1.0)
 
 
 def run_still(job: StillJob) -> dict[str, Any]:
@@ -58,6 +60,11 @@ def run_still(job: StillJob) -> dict[str, Any]:
     direction = float((np.sign(pred[big]) == np.sign(labels[big])).mean()) if big.any() else float("nan")
     empty = predict(wins.empties, np.zeros((len(wins.empties), 2), np.float32))
     no_output = float(np.mean(np.all(pred == 0.0, axis=1))) if len(pred) else float("nan")
+    auroc = float("nan")
+    if base_method(job.method) == "c3net":
+        p_full, p_empty = presence_outputs(job, wins.images), presence_outputs(job, wins.empties)
+        if p_full is not None and p_empty is not None:
+            auroc = roc_auc(p_full, p_empty)
     return {
         "data": job.spec.name,
         "method": job.method,
@@ -70,5 +77,34 @@ def run_still(job: StillJob) -> dict[str, Any]:
         "no_output": no_output,
         "empty_n": len(empty),
         "empty_max_abs": float(np.abs(empty).max()) if len(empty) else float("nan"),
+        "empty_p99_abs": float(np.percentile(np.abs(empty).max(axis=1), 99)) if len(empty) else float("nan"),
+        "presence_auroc": auroc,
         "seconds": time.perf_counter() - t0,
     }
+
+
+def presence_outputs(job: StillJob, images: list[np.ndarray]) -> np.ndarray | None:
+    """The C3Net model's presence output on ``images`` (None: the model has none)."""
+    from uav_tracker.model.predictor import load_predictor
+
+    predictor = load_predictor(job.settings.c3net_model(job.method), threads=job.settings.threads)
+    if not images:
+        return np.zeros(0, np.float32)
+    out = np.concatenate([predictor.predict_batch(images[k : k + 64]) for k in range(0, len(images), 64)])
+    return out[:, 2] if out.shape[1] > 2 else None
+
+
+def roc_auc(positives: np.ndarray, negatives: np.ndarray) -> float:
+    """Area under the ROC curve (Mann-Whitney: P(positive > negative), ties half); NaN if a side is empty."""
+    pos, neg = np.asarray(positives, np.float64), np.asarray(negatives, np.float64)
+    if len(pos) == 0 or len(neg) == 0:
+        return float("nan")
+    scores = np.concatenate([pos, neg])
+    order = scores.argsort(kind="mergesort")
+    ranks = np.empty(len(scores))
+    sorted_scores = scores[order]
+    # average ranks over ties
+    _, first, counts = np.unique(sorted_scores, return_index=True, return_counts=True)
+    avg = first + (counts - 1) / 2.0 + 1.0
+    ranks[order] = np.repeat(avg, counts)
+    return float((ranks[: len(pos)].sum() - len(pos) * (len(pos) + 1) / 2.0) / (len(pos) * len(neg)))

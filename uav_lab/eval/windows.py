@@ -40,8 +40,18 @@ class StillWindows:
 
 
 def still_windows(spec: DataSpec, cfg: EvalConfig | None = None) -> StillWindows:
-    """The windows of ``spec`` (a MOT folder with a frame range, or synthetic) under ``cfg``."""
+    """The windows of ``spec`` (a MOT folder with a frame range, synthetic or an aerial world) under ``cfg``.
+
+    Aerial windows carry no boxes (their sampler gives labels only).
+    """
     cfg = cfg or EvalConfig()
+    if spec.kind == "aerial":  # the aerial world's own sampler points the gimbal (as `uav-tracker evaluate`)
+        from uav_lab.training.evaluate import aerial_windows
+
+        images, labels, empties = aerial_windows(spec, cfg)
+        none = np.zeros((0, 4), np.float32)
+        return StillWindows(name=spec.name, images=images, labels=labels, boxes=[none] * len(images),
+                            hidden_boxes=[none] * len(images), empties=empties)
     sf = load_scene_frames(spec, with_plate=False)
     rng = np.random.default_rng(cfg.seed)
     cam = VirtualCamera(sf.size, CameraConfig(window_size=cfg.window_size))

@@ -59,11 +59,14 @@ class DataSpec:
     seed: int = 0
     frames: int = 200
     split: str | None = None
+    synthetic: tuple[tuple[str, float], ...] = ()
+    """``SyntheticConfig`` overrides of a synthetic spec, e.g. ``(("mean_people", 28.0),)``."""
 
     @property
     def name(self) -> str:
         if self.kind == "synthetic":
-            return f"synthetic:{self.seed}"
+            extra = ",".join(f"{k}={v:g}" for k, v in self.synthetic)
+            return f"synthetic:{self.seed}" + (f"({extra})" if extra else "")
         if self.kind == "aerial":
             return self.path
         ranged = self.kind == "mot" and (self.start is not None or self.end is not None)
@@ -181,7 +184,11 @@ def load_scene_frames(spec: DataSpec, *, with_plate: bool = True) -> SceneFrames
     """Load the frames of a MOT or synthetic spec into memory."""
     from sitl.scenes import SceneSpec, open_scene
 
-    if spec.kind == "synthetic":
+    if spec.kind == "synthetic" and spec.synthetic:
+        from sitl.scenes.synthetic import SyntheticConfig, SyntheticScene
+
+        scene = SyntheticScene(SyntheticConfig(seed=spec.seed, frames=spec.frames, **dict(spec.synthetic)))
+    elif spec.kind == "synthetic":
         scene = open_scene(SceneSpec(source="synthetic", seed=spec.seed, frames=spec.frames))
     elif spec.kind == "mot":
         scene = open_scene(SceneSpec(source=spec.path))

@@ -90,7 +90,7 @@ def _windows(frame: np.ndarray, targets: tuple, rng: np.random.Generator, cfg: E
         )
 
 
-def _aerial_windows(spec: DataSpec, cfg: EvalConfig) -> tuple[list[np.ndarray], list[tuple[float, float]], list]:
+def aerial_windows(spec: DataSpec, cfg: EvalConfig) -> tuple[list[np.ndarray], list[tuple[float, float]], list]:
     """Windows of an aerial source: the gimbal pointed at people (or away), ``windows_per_frame`` per ``stride`` frames.
 
     Categories are drawn as in validation (:data:`~uav_lab.training.data.VAL_CATEGORY_WEIGHTS`); an empty
@@ -117,7 +117,7 @@ def evaluate(predictor: Predictor, spec: DataSpec, cfg: EvalConfig | None = None
     """Evaluate ``predictor`` on the scene ``spec`` (a MOT folder with a range, synthetic, or an aerial world)."""
     cfg = cfg or EvalConfig()
     if spec.kind == "aerial":
-        imgs, labels, empties = _aerial_windows(spec, cfg)
+        imgs, labels, empties = aerial_windows(spec, cfg)
         return _score(predictor, spec, cfg, imgs, labels, empties, [])
     sf = load_scene_frames(spec)
     rng = np.random.default_rng(cfg.seed)

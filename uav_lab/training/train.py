@@ -1,7 +1,10 @@
 """The C3Net training loop (the paper's recipe), single process or DDP under ``torchrun``.
 
 Euclidean loss (mean over the batch of the per-sample L2 distance), Adam at 1e-3, learning rate
-halved on a validation plateau, balanced batches drawn on the fly by :class:`WindowSampler`,
+halved on a validation plateau (or ``schedule="cosine"``: one cosine decay over the whole run after a
+short linear warm-up), optionally an exponential moving average of the weights (``ema``: validation,
+``best.pt`` and the exported model use the averaged weights), balanced batches drawn on the fly by
+:class:`WindowSampler`,
 bf16 autocast on CPU for the training step (validation and export stay fp32). Every epoch writes
 ``last.pt`` (with the optimizer state, for ``--resume``), ``best.pt`` (lowest validation loss),
 ``history.json``/``history.csv`` and ``curves.png`` into the output folder.
@@ -39,6 +42,34 @@ from uav_tracker.model.preprocess import preprocess
 log = logging.getLogger(__name__)
 
 VAL_SEED_OFFSET = 1_000_000_007
+SCHEDULES = ("plateau", "cosine")
+
+
+def ema_decay(decay: float, n_averaged: int) -> float:
+    """The average's decay after ``n_averaged`` updates: ramped up as ``(1 + n) / (10 + n)`` to ``decay``.
+
+    Without the ramp the first thousand steps' average is dominated by the initial weights and batch-norm
+    statistics (a running variance of 1 where the trained one is 0.01), and validation judges a broken network.
+    """
+    return min(decay, (1.0 + n_averaged) / (10.0 + n_averaged))
+
+
+def ema_avg_fn(decay: float) -> Any:
+    """``AveragedModel``'s ``avg_fn`` for an exponential moving average with :func:`ema_decay`'s ramp."""
+
+    def avg(averaged: torch.Tensor, current: torch.Tensor, num_averaged: torch.Tensor | int) -> torch.Tensor:
+        d = ema_decay(decay, int(num_averaged))
+        return averaged * d + current * (1.0 - d)
+
+    return avg
+
+
+def cosine_factor(step: int, total: int, warmup: int, floor: float = 0.01) -> float:
+    """The learning-rate multiplier at ``step`` of ``total``: linear warm-up to 1, then cosine down to ``floor``."""
+    if warmup > 0 and step < warmup:
+        return (step + 1) / warmup
+    t = min(1.0, (step - warmup) / max(1, total - warmup))
+    return floor + (1.0 - floor) * 0.5 * (1.0 + math.cos(math.pi * t))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -73,6 +104,12 @@ class TrainConfig:
     freeze_bn: bool = False
     """Batch norm keeps the statistics and scales of ``init`` (eval mode, no gradient): a fine-tune on new
     data (aerial windows) then cannot shift the normalisation the old data's features rely on."""
+    schedule: str = "plateau"
+    """``plateau`` (halve on a validation plateau) or ``cosine`` (per-step cosine decay to ``lr * 0.01`` over
+    every epoch, after ``warmup_epochs`` of linear warm-up)."""
+    warmup_epochs: float = 1.0
+    ema: float | None = None
+    """Decay of an exponential moving average of the weights and batch-norm statistics (e.g. 0.999), or None."""
     max_steps: int | None = None
     """Stop each epoch after this many steps (tests, smoke runs)."""
     copy_paste: bool = True
@@ -96,6 +133,12 @@ class TrainConfig:
             raise ConfigError(f"lr must be positive, got {self.lr}")
         if self.device not in ("cpu", "cuda") and not self.device.startswith("cuda:"):
             raise ConfigError(f"device must be cpu or cuda, got {self.device!r}")
+        if self.schedule not in SCHEDULES:
+            raise ConfigError(f"schedule must be one of {SCHEDULES}, got {self.schedule!r}")
+        if self.ema is not None and not 0.0 < self.ema < 1.0:
+            raise ConfigError(f"ema decay must be in (0, 1), got {self.ema}")
+        if self.warmup_epochs < 0:
+            raise ConfigError(f"warmup_epochs must be >= 0, got {self.warmup_epochs}")
 
     def summary(self) -> dict[str, Any]:
         """JSON-able description (for metadata and the model card)."""
@@ -276,7 +319,20 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             for p in m.parameters():
                 p.requires_grad_(False)
     optimizer = torch.optim.Adam([p for p in model.parameters() if p.requires_grad], lr=cfg.lr)
-    scheduler = torch.optim.lr_scheduler.ReduceLROnPlateau(optimizer, factor=0.5, patience=cfg.plateau_patience)
+    steps_per_epoch = math.ceil(cfg.samples_per_epoch / max(1, world) / cfg.batch)
+    if cfg.max_steps is not None:
+        steps_per_epoch = min(steps_per_epoch, cfg.max_steps)
+    scheduler: Any
+    if cfg.schedule == "cosine":
+        total, warm = steps_per_epoch * cfg.epochs, round(steps_per_epoch * cfg.warmup_epochs)
+        scheduler = torch.optim.lr_scheduler.LambdaLR(optimizer, lambda k: cosine_factor(k, total, warm))
+    else:
+        scheduler = torch.optim.lr_scheduler.ReduceLROnPlateau(optimizer, factor=0.5, patience=cfg.plateau_patience)
+    ema = None
+    if cfg.ema is not None:
+        from torch.optim.swa_utils import AveragedModel
+
+        ema = AveragedModel(model, avg_fn=ema_avg_fn(cfg.ema), use_buffers=True)
     history: list[dict[str, Any]] = []
     start_epoch, best_loss, wall_before = 0, math.inf, 0.0
     last_path, best_path = out / "last.pt", out / "best.pt"
@@ -292,6 +348,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
         wall_before = float(tr.get("wall_s", 0.0))
         if "torch_rng" in tr:
             torch.set_rng_state(tr["torch_rng"])
+        if ema is not None and "ema" in tr:
+            ema.load_state_dict(tr["ema"])
         log.info("resumed from %s at epoch %d", last_path, start_epoch + 1)
     elif cfg.resume:
         log.warning("--resume: %s not found, starting fresh", last_path)
@@ -309,6 +367,8 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             log.info("initialised weights from %s; the presence head starts fresh", cfg.init)
         else:
             log.info("initialised weights from %s", cfg.init)
+        if ema is not None:  # the average starts at the initial weights, not at the random ones
+            ema = type(ema)(model, avg_fn=ema.avg_fn, use_buffers=True)
 
     net: torch.nn.Module = model
     if distributed:
@@ -363,6 +423,10 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             optimizer.step()
+            if ema is not None:
+                ema.update_parameters(model)
+            if cfg.schedule == "cosine":
+                scheduler.step()
             losses.append(float(loss.detach()))
             if bar is not None:
                 bar.set_postfix(loss=f"{np.mean(losses[-50:]):.4f}", lr=f"{optimizer.param_groups[0]['lr']:.1e}")
@@ -372,15 +436,17 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             dist.all_reduce(t)
             train_loss = float(t.item()) / world
         metrics: dict[str, float] = {}
+        judged = model if ema is None else ema.module  # the weights validation, best.pt and export use
         if is_main and val_set is not None:
-            metrics = validation_metrics(predict_images(model, val_set.images, device), val_set, cfg.presence_weight)
+            metrics = validation_metrics(predict_images(judged, val_set.images, device), val_set, cfg.presence_weight)
         val_loss = metrics.get("val_loss", train_loss)
         if distributed:
             t = torch.tensor([val_loss], dtype=torch.float64)
             dist.broadcast(t, src=0)
             val_loss = float(t.item())
         lr = optimizer.param_groups[0]["lr"]
-        scheduler.step(val_loss)
+        if cfg.schedule == "plateau":
+            scheduler.step(val_loss)
         row = {"epoch": epoch + 1, "train_loss": train_loss, **metrics, "lr": lr,
                "epoch_s": time.perf_counter() - t_ep}
         history.append(row)
@@ -396,9 +462,13 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
                 "optimizer": optimizer.state_dict(), "scheduler": scheduler.state_dict(), "epoch": epoch,
                 "history": history, "best_loss": best_loss, "wall_s": wall, "torch_rng": torch.get_rng_state(),
             }
+            if ema is not None:
+                training["ema"] = ema.state_dict()
             save_checkpoint(last_path, model, metadata=meta, training=training)
+            if ema is not None:
+                save_checkpoint(out / "last_ema.pt", judged, metadata={**meta, "ema": cfg.ema})
             if improved:
-                save_checkpoint(best_path, model, metadata=meta)
+                save_checkpoint(best_path, judged, metadata={**meta, "ema": cfg.ema})
             write_history(out, history)
             log.info("epoch %d: %s%s", epoch + 1, {k: round(v, 4) for k, v in row.items() if isinstance(v, float)},
                      " (best)" if improved else "")
