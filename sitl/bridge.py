@@ -8,9 +8,12 @@ itself, as in flight, and reads the bridge's video.
 :class:`CameraBridge`, ``start()`` -> ``wait_finished()`` -> ``stop()`` -> ``report()``:
 
 1. connects to ``URL`` (any SITL MAVLink URL) as its own component (``system_id``/``component_id``,
-   default 1/101 = MAV_COMP_ID_CAMERA2, so it never collides with the controller's camera
-   component 100), heartbeats at 1 Hz as MAV_TYPE_CAMERA and waits for the autopilot's HEARTBEAT
-   (component 1, an autopilot type);
+   default 1/192 = MAV_COMP_ID_ONBOARD_COMPUTER2, beside the controller's 191), heartbeats at 1 Hz
+   as MAV_TYPE_ONBOARD_CONTROLLER and waits for the autopilot's HEARTBEAT (component 1, an autopilot
+   type). The bridge is the simulated camera's *image* source, not a MAVLink camera: it answers no
+   camera protocol, so it never heartbeats as one (MAV_TYPE_CAMERA, component ids 100..105), where
+   a ground station would list a camera that cannot track beside ``run``'s (component 100). It
+   heartbeats all the same: ArduPilot routes to the (sysid, compid) it has seen on a link;
 2. asks for GIMBAL_DEVICE_ATTITUDE_STATUS (285) at ``attitude_rate_hz`` with SET_MESSAGE_INTERVAL
    (asked again whenever the reports stop for ``attitude_timeout_s``: a rebooted autopilot forgets
    it), and takes 285 from the autopilot's system, from component 1 (ArduPilot republishes its
@@ -20,9 +23,10 @@ itself, as in flight, and reads the bridge's video.
    when they exceed the scene's range -- the angles over which the rendered view can move: beyond
    it the view stays at the scene's edge while the gimbal keeps turning, and a controller chases a
    target it never centres. With ``set_limits`` (ArduPilot) it sets MNT1_PITCH_MIN/MAX and
-   MNT1_YAW_MIN/MAX to the part of the autopilot's limits inside the scene's range (PARAM_SET,
-   confirmed by PARAM_VALUE and a fresh 280); PX4's limits come from its gimbal device and are
-   only reported;
+   MNT1_YAW_MIN/MAX to the part of the autopilot's limits inside the scene's range, in whole
+   degrees (ArduPilot stores them as integers: :func:`whole_degrees_inside`), takes the value each
+   PARAM_VALUE confirms, logs what was set and checks a fresh 280 is inside the scene's range;
+   PX4's limits come from its gimbal device and are only reported;
 4. renders (from the moment a client opens the video, with ``wait_for_viewer``) at the scene's
    frame rate x ``speed`` on a monotonic timer, not lock-stepped: each frame
    at the latest reported attitude (clamped into the scene's range), to the MJPEG stream, the
@@ -52,7 +56,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from sitl.flavours.ardupilot import ArduPilotRules
-from sitl.flight import wrap180
 from sitl.mav import MavEndpoint, check_url
 from sitl.messages import (
     CMD_REQUEST_MESSAGE,
@@ -72,6 +75,7 @@ from sitl.messages import (
 from sitl.scene import Scene
 from sitl.video import MjpegStreamer, parse_video_url
 from uav_tracker.errors import ConfigError, DataError, LinkError
+from uav_tracker.geometry.angles import wrap_deg
 from uav_tracker.geometry.camera import CameraConfig, VirtualCamera
 from uav_tracker.geometry.rotations import euler_deg_from_quaternion
 from uav_tracker.geometry.truth import view_truth
@@ -82,12 +86,16 @@ from uav_tracker.types import AngleLimits, GimbalAttitude
 
 log = logging.getLogger(__name__)
 
-MAV_TYPE_CAMERA = 30
-MAV_COMP_ID_CAMERA2 = 101
+MAV_TYPE_ONBOARD_CONTROLLER = 18
+MAV_COMP_ID_ONBOARD_COMPUTER2 = 192
+CAMERA_COMPIDS = range(100, 106)
+"""MAV_COMP_ID_CAMERA .. CAMERA6: ground stations list these as cameras; the bridge is none."""
 AUTOPILOT_COMPID = 1
 GIMBAL_COMPIDS = frozenset({154, 171, 172, 173, 174, 175})
 LIMIT_SLACK_DEG = 0.05
 """Limits within this of the scene's range count as equal (280 carries float32 radians)."""
+WHOLE_DEG_EPS = 1e-6
+"""A scene edge this close to a whole degree is that degree (:func:`whole_degrees_inside`)."""
 LIMIT_PARAMS = {field_name: name for name, field_name in ArduPilotRules.limit_params.items()}
 """AngleLimits field -> ArduPilot parameter (MNT1_PITCH_MIN ...)."""
 LATENCY_SAMPLES_KEPT = 4096
@@ -108,7 +116,8 @@ class BridgeConfig:
     set_limits: bool = False
     """PARAM_SET the autopilot's gimbal limits into the scene's range (ArduPilot's MNT1_*)."""
     system_id: int = 1
-    component_id: int = MAV_COMP_ID_CAMERA2
+    component_id: int = MAV_COMP_ID_ONBOARD_COMPUTER2
+    """Not a camera's (100..105): the bridge does not answer the camera protocol."""
     connect_timeout_s: float = 20.0
     """For the autopilot's heartbeat, and again for its first attitude report."""
     command_timeout_s: float = 1.0
@@ -133,6 +142,11 @@ class BridgeConfig:
         for name in ("system_id", "component_id"):
             if not 1 <= getattr(self, name) <= 255:
                 raise ConfigError(f"bridge {name} must be 1..255, got {getattr(self, name)}")
+        if self.component_id in CAMERA_COMPIDS:
+            raise ConfigError(
+                f"bridge component_id {self.component_id} is a camera's (100..105): the bridge answers no camera "
+                "protocol, and a ground station would list it as a camera that cannot track"
+            )
 
 
 @dataclass(frozen=True, slots=True)
@@ -159,6 +173,22 @@ def exceeding_sides(autopilot: AngleLimits, scene: AngleLimits) -> dict[str, flo
     for name in ("pitch_max_deg", "yaw_max_deg"):
         if getattr(autopilot, name) > getattr(scene, name) + LIMIT_SLACK_DEG:
             out[name] = getattr(scene, name)
+    return out
+
+
+def whole_degrees_inside(sides: dict[str, float]) -> dict[str, float]:
+    """The scene's edge of each side (:func:`exceeding_sides`) in whole degrees inside the range.
+
+    ArduPilot keeps MNT1_PITCH/YAW_MIN/MAX as whole degrees (AP_Int16): a minimum is rounded up, a
+    maximum down, so that the value the autopilot stores stays within the scene's range (an edge a
+    hair off a whole degree, 29.999999999999996, counts as that degree).
+    """
+    out: dict[str, float] = {}
+    for name, value in sides.items():
+        if name.endswith("_min_deg"):
+            out[name] = float(math.ceil(value - WHOLE_DEG_EPS))
+        else:
+            out[name] = float(math.floor(value + WHOLE_DEG_EPS))
     return out
 
 
@@ -313,7 +343,7 @@ class CameraBridge:
         with self._cond:
             if self._vehicle_yaw is None or self._start_yaw is None:
                 return 0.0
-            return wrap180(self._vehicle_yaw - self._start_yaw)
+            return wrap_deg(self._vehicle_yaw - self._start_yaw)
 
     def _measured_rate_hz(self) -> float:
         if self._t0_ns is None or not self.attitude_reports:
@@ -383,7 +413,7 @@ class CameraBridge:
                     self._event("warning", "285 yaw is in the earth frame but the vehicle's heading is unknown "
                                            "(no delta_yaw, no ATTITUDE yet): taken as relative to the vehicle")
             else:
-                yaw = wrap180(yaw - heading)
+                yaw = wrap_deg(yaw - heading)
         att = GimbalAttitude(
             pitch_deg=pitch, yaw_deg=yaw, roll_deg=roll, time_boot_ms=int(msg.fields.get("time_boot_ms", 0))
         )
@@ -502,7 +532,8 @@ class CameraBridge:
             self._event("info", f"gimbal limits {limits_text(limits)} within the scene's range")
             return
         ardupilot = self.autopilot_type == MAV_AUTOPILOT_ARDUPILOTMEGA
-        fix = " ".join(f"{LIMIT_PARAMS[k]}={v:.1f}" for k, v in sides.items())
+        wanted = whole_degrees_inside(sides)
+        fix = " ".join(f"{LIMIT_PARAMS[k]}={v:g}" for k, v in wanted.items())
         how = (
             f"set {fix}, or rerun with --set-limits" if ardupilot else "narrow them on the autopilot's gimbal device"
         )
@@ -516,21 +547,25 @@ class CameraBridge:
             if self.config.set_limits:
                 self._event("warning", "--set-limits: only ArduPilot's MNT1_* limits can be set")
             return
-        for side, value in sides.items():
+        for side, value in wanted.items():
             name = LIMIT_PARAMS[side]
-            got = self._set_param(name, round(value, 2))
-            if got is None or abs(got - round(value, 2)) > 0.01:
-                raise LinkError(f"{self.config.autopilot_url}: PARAM_SET {name}={value:.2f} not confirmed (got {got})")
-            self.limits_set[name] = got
+            got = self._set_param(name, value)
+            if got is None or not math.isfinite(got):
+                raise LinkError(f"{self.config.autopilot_url}: PARAM_SET {name}={value:g}: no PARAM_VALUE answered")
+            self.limits_set[name] = got  # what the autopilot stored, whatever we asked
+            asked = "" if got == value else f" (asked {value:g})"
+            self._event("info", f"set {name}={got:g}{asked}: the scene's edge is {sides[side]:.2f} deg")
+        done = ", ".join(f"{k}={v:g}" for k, v in self.limits_set.items())
         confirmed = self._manager_information()
         if confirmed is None or exceeding_sides(confirmed, self.scene_range):
             raise LinkError(
-                f"{self.config.autopilot_url}: after PARAM_SET the gimbal manager reports "
-                f"{'nothing' if confirmed is None else limits_text(confirmed)}, still beyond the scene's range"
+                f"{self.config.autopilot_url}: after PARAM_SET {done} the gimbal manager reports "
+                f"{'nothing' if confirmed is None else limits_text(confirmed)}, still beyond the scene's range "
+                f"{limits_text(self.scene_range)}"
             )
         self.autopilot_limits = confirmed
         self.limits_warning = None
-        self._event("info", f"gimbal limits set to {limits_text(confirmed)} ({', '.join(self.limits_set)})")
+        self._event("info", f"gimbal limits set to {limits_text(confirmed)} ({done})")
 
     # --- threads ----------------------------------------------------------------------------------
     def _spawn(self, target: Any, name: str) -> None:
@@ -545,7 +580,7 @@ class CameraBridge:
             self._send(
                 "HEARTBEAT",
                 {
-                    "type": MAV_TYPE_CAMERA,
+                    "type": MAV_TYPE_ONBOARD_CONTROLLER,
                     "autopilot": MAV_AUTOPILOT_INVALID,
                     "base_mode": 0,
                     "custom_mode": 0,
@@ -598,7 +633,7 @@ class CameraBridge:
         assert report is not None  # start() waited for the first one
         now_ns = time.monotonic_ns()
         att = report.attitude
-        view_yaw = wrap180(att.yaw_deg + self.vehicle_turn_deg())  # the scene is in the world, the gimbal on the nose
+        view_yaw = wrap_deg(att.yaw_deg + self.vehicle_turn_deg())  # the scene is in the world, the gimbal on the nose
         pitch, yaw = self.scene_range.clamp(att.pitch_deg, view_yaw)  # the scene has no pixels beyond
         outside = abs(pitch - att.pitch_deg) > LIMIT_SLACK_DEG or abs(yaw - view_yaw) > LIMIT_SLACK_DEG
         try:
@@ -668,5 +703,5 @@ def _limits_dict(lim: AngleLimits) -> dict[str, float]:
     }
 
 
-__all__ = ["BridgeConfig", "CameraBridge", "exceeding_sides", "limits_text"]
+__all__ = ["BridgeConfig", "CameraBridge", "exceeding_sides", "limits_text", "whole_degrees_inside"]
 

@@ -50,6 +50,7 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 
 from uav_tracker.errors import ConfigError
+from uav_tracker.geometry.angles import wrap_deg
 
 if TYPE_CHECKING:  # the aerial world's path types; importing them here would load the whole aerial package
     from sitl.scenes.aerial.path import VehiclePath
@@ -76,13 +77,6 @@ _VERTICAL_SHARE = 0.25
 _TILT_TAU_S = 1.5
 _YAW_WOBBLE_SHARE = 0.5
 _YAW_WOBBLE_TAU_S = 3.0
-
-
-def wrap180(angle_deg: float) -> float:
-    """``angle_deg`` in [-180, 180); returned unchanged (bit for bit) when it already is."""
-    if -180.0 <= angle_deg < 180.0:
-        return angle_deg
-    return (angle_deg + 180.0) % 360.0 - 180.0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -365,7 +359,7 @@ class FlightModel:
             vd_m_s=float(vd),
             roll_deg=float(roll),
             pitch_deg=float(pitch),
-            yaw_deg=wrap180(float(yaw)),
+            yaw_deg=wrap_deg(float(yaw)),
             roll_rate_deg_s=float(roll_rate),
             pitch_rate_deg_s=float(pitch_rate),
             yaw_rate_deg_s=float(yaw_rate),
@@ -399,14 +393,14 @@ class PathFlight:
         self.config = config or FlightConfig()
         p0 = path.pose(0.0)
         self._home = (float(p0.east_m), float(p0.north_m), float(p0.altitude_m))
-        self.start_yaw_deg = wrap180(float(p0.yaw_deg))
+        self.start_yaw_deg = wrap_deg(float(p0.yaw_deg))
 
     @property
     def moves(self) -> bool:
         return True
 
     def yaw_deg(self, t_s: float) -> float:
-        return wrap180(float(self.path.pose(max(float(t_s), 0.0)).yaw_deg))
+        return wrap_deg(float(self.path.pose(max(float(t_s), 0.0)).yaw_deg))
 
     def pose(self, t_s: float) -> VehiclePose:
         t = max(float(t_s), 0.0)
@@ -429,8 +423,8 @@ class PathFlight:
             vd_m_s=float(vd),
             roll_deg=float(roll),
             pitch_deg=float(pitch),
-            yaw_deg=wrap180(yaw),
-            yaw_rate_deg_s=wrap180(float(c.yaw_deg) - float(a.yaw_deg)) / span,
+            yaw_deg=wrap_deg(yaw),
+            yaw_rate_deg_s=wrap_deg(float(c.yaw_deg) - float(a.yaw_deg)) / span,
         )
 
     def lat_lon_deg(self, pose: VehiclePose) -> tuple[float, float]:
@@ -461,5 +455,4 @@ __all__ = [
     "PathFlight",
     "VehiclePose",
     "YawMode",
-    "wrap180",
 ]

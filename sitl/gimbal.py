@@ -36,9 +36,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
-from sitl.flight import wrap180
 from uav_tracker.control import wraps_yaw
 from uav_tracker.errors import ConfigError
+from uav_tracker.geometry.angles import wrap_deg
 from uav_tracker.types import AngleLimits
 
 GimbalMode = Literal["ideal", "realistic"]
@@ -182,7 +182,7 @@ class GimbalModel:
         heading = self.heading_deg(t_s)
         if heading == self._lock_heading:
             return self._lock_body_yaw
-        return self.limits.clamp(self._target_pitch, wrap180(self._earth_yaw - heading))[1]
+        return self.limits.clamp(self._target_pitch, wrap_deg(self._earth_yaw - heading))[1]
 
     # --- commands -------------------------------------------------------------------------
     def command(self, setpoint: Setpoint, t_s: float) -> None:
@@ -246,7 +246,7 @@ class GimbalModel:
         dt = t_s - t0
         self._pitch_rate_deg_s = (self._pitch - p0) / dt
         turned = self._yaw - y0
-        self._yaw_rate_deg_s = (wrap180(turned) if wraps_yaw(self.travel) else turned) / dt
+        self._yaw_rate_deg_s = (wrap_deg(turned) if wraps_yaw(self.travel) else turned) / dt
 
     def _rate_active(self, t_s: float) -> bool:
         if self._rate is None:
@@ -280,7 +280,7 @@ class GimbalModel:
             self._lag(dt)
             if wraps_yaw(self.travel):  # across +-180 the yaw goes on round, it does not stop there
                 self._pitch = self.travel.clamp(self._pitch, 0.0)[0]
-                self._yaw = wrap180(self._yaw)
+                self._yaw = wrap_deg(self._yaw)
             else:
                 self._pitch, self._yaw = self.travel.clamp(self._pitch, self._yaw)
         self._t_s = t_s
@@ -292,7 +292,7 @@ class GimbalModel:
         if heading == self._lock_heading:
             body = self.limits.clamp(self._target_pitch, self._lock_body_yaw + turn_deg)[1]
         else:
-            body = self.limits.clamp(self._target_pitch, wrap180(self._earth_yaw + turn_deg - heading))[1]
+            body = self.limits.clamp(self._target_pitch, wrap_deg(self._earth_yaw + turn_deg - heading))[1]
         self._lock_heading, self._lock_body_yaw = heading, body
         self._earth_yaw = body + heading
         return body
@@ -312,7 +312,7 @@ class GimbalModel:
                 t_i = self._t_s + (i + 1) * h
                 now = self.heading_deg(t_i)
                 if now != heading:
-                    self._yaw -= wrap180(now - heading)
+                    self._yaw -= wrap_deg(now - heading)
                     heading = now
                 if self._rate is None:
                     self._target_yaw = self._locked_yaw(t_i)
@@ -320,7 +320,7 @@ class GimbalModel:
                 pos = getattr(self, f"_{axis}")
                 err = getattr(self, f"_target_{axis}") - pos
                 if axis == "yaw" and circle:
-                    err = wrap180(err)
+                    err = wrap_deg(err)
                 v = err / tau if tau > 0 else err / h
                 v = min(max(v, -vmax), vmax)
                 move = v * h

@@ -2,9 +2,13 @@
 
 :class:`SimulatedGroundStation` is its own MAVLink system (255/190, a GCS on the network) on its own
 UDP socket (:class:`sitl.mav.MavEndpoint`), talking to the controller's camera component directly
-as a ground station on the same network does. It heartbeats at 1 Hz, waits for the camera's
-HEARTBEAT (MAV_TYPE_CAMERA), sends one command and returns the result of its COMMAND_ACK, resending
-it with a raised ``confirmation`` when no ACK comes (the MAVLink command protocol).
+as a ground station on the same network does. It heartbeats at 1 Hz, lists the cameras it hears
+(HEARTBEAT MAV_TYPE_CAMERA), asks each for CAMERA_INFORMATION (REQUEST_MESSAGE, again every
+``command_timeout_s`` until it answers) and takes the first, in the order heard, whose flags say
+it can track (HAS_TRACKING_POINT or HAS_TRACKING_RECTANGLE): a camera that is silent or cannot
+track is passed over, whichever heartbeats first. It sends one command and returns the result of
+its COMMAND_ACK, resending it with a raised ``confirmation`` when no ACK comes (the MAVLink
+command protocol).
 
 :func:`track_command` is the pure part: the ground truth of a view -> the MAV_CMD_CAMERA_TRACK_POINT
 (the visible targets' centroid; radius: half the larger side of their bounding box, over the view's
@@ -41,6 +45,11 @@ MAV_TYPE_GCS = 6
 MAV_TYPE_CAMERA = 30
 MAV_AUTOPILOT_INVALID = 8
 MAV_STATE_ACTIVE = 4
+CMD_REQUEST_MESSAGE = 512
+MSG_CAMERA_INFORMATION = 259
+CAMERA_CAP_FLAGS_HAS_TRACKING_POINT = 512
+CAMERA_CAP_FLAGS_HAS_TRACKING_RECTANGLE = 1024
+TRACKING_FLAGS = CAMERA_CAP_FLAGS_HAS_TRACKING_POINT | CAMERA_CAP_FLAGS_HAS_TRACKING_RECTANGLE
 CMD_CAMERA_TRACK_POINT = 2004
 CMD_CAMERA_TRACK_RECTANGLE = 2005
 CMD_CAMERA_STOP_TRACKING = 2010
@@ -130,6 +139,7 @@ class SimulatedGroundStation:
         self._endpoint = MavEndpoint(url, system_id=system_id, on_message=self._on_message)
         self._cond = threading.Condition()
         self._cameras: list[tuple[int, int]] = []
+        self._camera_flags: dict[tuple[int, int], int] = {}  # CAMERA_INFORMATION.flags of each camera that answered
         self._acks: list[Incoming] = []
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -162,15 +172,60 @@ class SimulatedGroundStation:
                 if src not in self._cameras:
                     self._cameras.append(src)
                     self._cond.notify_all()
+            elif msg.msg_type == "CAMERA_INFORMATION":
+                src = (msg.src_system, msg.src_component)
+                if src in self._cameras and src not in self._camera_flags:
+                    self._camera_flags[src] = int(msg.fields.get("flags", 0))
+                    self._cond.notify_all()
             elif msg.msg_type == "COMMAND_ACK":
                 self._acks.append(msg)
                 self._cond.notify_all()
 
+    def _tracker_locked(self) -> tuple[int, int] | None:
+        return next((c for c in self._cameras if self._camera_flags.get(c, 0) & TRACKING_FLAGS), None)
+
     def wait_camera(self, timeout_s: float) -> tuple[int, int] | None:
-        """The first camera heard (sysid, compid), or None after ``timeout_s``."""
+        """The first camera heard (sysid, compid) that answers CAMERA_INFORMATION with a tracking flag.
+
+        Each camera heard is asked (REQUEST_MESSAGE 259), again every ``command_timeout_s`` until it
+        answers; None after ``timeout_s`` without one that can track (the cameras passed over are logged).
+        """
+        deadline = time.monotonic() + timeout_s
+        asked: dict[tuple[int, int], float] = {}
+        while True:
+            now = time.monotonic()
+            with self._cond:
+                found = self._tracker_locked()
+                due = [c for c in self._cameras if c not in self._camera_flags
+                       and now - asked.get(c, -math.inf) >= self.command_timeout_s]  # fmt: skip
+            if found is not None:
+                return found
+            if now >= deadline:
+                break
+            for cam in due:
+                asked[cam] = now
+                self._request_information(cam)
+            with self._cond:
+                self._cond.wait(min(self.command_timeout_s, max(deadline - time.monotonic(), 0.0)))
         with self._cond:
-            self._cond.wait_for(lambda: bool(self._cameras), timeout=timeout_s)
-            return self._cameras[0] if self._cameras else None
+            passed = [
+                f"{c[0]}/{c[1]} (" + (f"flags {self._camera_flags[c]}, no tracking" if c in self._camera_flags
+                                      else "no CAMERA_INFORMATION") + ")"
+                for c in self._cameras
+            ]  # fmt: skip
+        log.warning("ground station: no camera that can track within %g s; heard %s", timeout_s,
+                    ", ".join(passed) or "none")  # fmt: skip
+        return None
+
+    def _request_information(self, camera: tuple[int, int]) -> None:
+        fields = {
+            "target_system": camera[0],
+            "target_component": camera[1],
+            "command": CMD_REQUEST_MESSAGE,
+            "confirmation": 0,
+            **{f"param{i + 1}": float(v) for i, v in enumerate((MSG_CAMERA_INFORMATION, 0, 0, 0, 0, 0, 0))},
+        }
+        self._endpoint.send(Outgoing("COMMAND_LONG", fields, self.component_id))
 
     def command(self, target: tuple[int, int], cmd: TrackCommand) -> int | None:
         """Send ``cmd`` to ``target`` (sysid, compid); the COMMAND_ACK's result, None when none came."""

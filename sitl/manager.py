@@ -94,6 +94,7 @@ from sitl.messages import (
 from sitl.reports import CameraAnnouncement
 from sitl.streams import StreamIntervals
 from uav_tracker.errors import ConfigError
+from uav_tracker.geometry.angles import wrap_deg
 from uav_tracker.types import AngleLimits
 
 
@@ -278,7 +279,7 @@ class GimbalManager:
         heading = self._heading_deg
         if yaw is None or math.isnan(yaw) or not self.yaw_lock or heading == 0.0:
             return yaw
-        return (yaw - heading + 180.0) % 360.0 - 180.0
+        return wrap_deg(yaw - heading)
 
     def _apply(self, d: Decision, r: Reaction) -> int:
         """Apply a flavour's decision: the drop, YAW_LOCK, the clamped setpoint; returns the ACK result.

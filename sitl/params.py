@@ -11,8 +11,11 @@ limits come from its gimbal device and are not parameters here. As on ArduPilot
 * PARAM_REQUEST_READ by name (or by index, ``param_index >= 0``) answers that parameter,
   PARAM_REQUEST_LIST all of them.
 
-A value that would put a minimum above its maximum is not taken (the answer carries the old one)
-and logged: the SITL's limits must stay an interval.
+A value is stored the way the flavour's parameter type holds it (:func:`stored_value`,
+:attr:`sitl.flavours.FlavourRules.limit_param_type`): ArduPilot's MNT1_* are AP_Int16, whole degrees,
+so PARAM_SET -31.22 leaves -31 and PARAM_VALUE says ``param_type`` INT16. A value that would put a
+minimum above its maximum is not taken (the answer carries the old one) and logged: the SITL's
+limits must stay an interval.
 """
 
 from __future__ import annotations
@@ -22,10 +25,29 @@ from dataclasses import replace
 from typing import Any
 
 from sitl.flavours import FlavourRules
-from sitl.messages import MANAGER_COMPID, MAV_PARAM_TYPE_REAL32, Incoming, Outgoing, Reaction
+from sitl.messages import MANAGER_COMPID, MAV_PARAM_TYPE_INT16, MAV_PARAM_TYPE_REAL32, Incoming, Outgoing, Reaction
+from uav_tracker.errors import ConfigError
 from uav_tracker.types import AngleLimits
 
 PARAM_MESSAGES = ("PARAM_SET", "PARAM_REQUEST_READ", "PARAM_REQUEST_LIST")
+INTEGER_RANGES = {MAV_PARAM_TYPE_INT16: (-32768, 32767)}
+"""The integer parameter types the SITL stores, and their ranges."""
+ROUNDING_ADDITION = 0.01
+"""AP_Param::set_float adds this (away from zero) before it casts a float to an integer parameter."""
+
+
+def stored_value(value: float, param_type: int) -> float:
+    """What a PARAM_SET of the finite ``value`` leaves in a parameter of ``param_type``.
+
+    REAL32 keeps it; an integer type does what ArduPilot's AP_Param::set_float does: ``value`` moved
+    :data:`ROUNDING_ADDITION` away from zero (so 4.999 is 5, not 4), clamped to the type's range,
+    truncated towards zero (-31.22 -> -31, 20.7 -> 20).
+    """
+    if param_type == MAV_PARAM_TYPE_REAL32:
+        return value
+    lo, hi = INTEGER_RANGES[param_type]
+    nudged = value - ROUNDING_ADDITION if value < 0 else value + ROUNDING_ADDITION
+    return float(math.trunc(min(max(nudged, lo), hi)))
 
 
 def _name(raw: Any) -> str:
@@ -40,6 +62,9 @@ class MountParams:
     def __init__(self, rules: FlavourRules, limits: AngleLimits, *, system_id: int = 1) -> None:
         self.names = tuple(rules.limit_params)
         self._fields = dict(rules.limit_params)
+        self.param_type = rules.limit_param_type
+        if self.param_type != MAV_PARAM_TYPE_REAL32 and self.param_type not in INTEGER_RANGES:
+            raise ConfigError(f"{rules.name}: limit_param_type {self.param_type} is not a type the SITL stores")
         self.limits = limits
         self.system_id = system_id
 
@@ -66,12 +91,14 @@ class MountParams:
         value = float(f.get("param_value", math.nan))
         if name not in self._fields or not math.isfinite(value):
             return r
-        new = replace(self.limits, **{self._fields[name]: value})
+        stored = stored_value(value, self.param_type)
+        new = replace(self.limits, **{self._fields[name]: stored})
+        asked = f"PARAM_SET {name}={value:g}" + ("" if stored == value else f" (stored as {stored:g})")
         if new.pitch_min_deg > new.pitch_max_deg or new.yaw_min_deg > new.yaw_max_deg:
-            r.events.append(("warning", f"PARAM_SET {name}={value:g} refused: minimum above maximum ({new})"))
+            r.events.append(("warning", f"{asked} refused: minimum above maximum ({new})"))
         elif new != self.limits:
             self.limits = new
-            r.events.append(("info", f"PARAM_SET {name}={value:g} by {msg.src_system}/{msg.src_component}"))
+            r.events.append(("info", f"{asked} by {msg.src_system}/{msg.src_component}"))
         r.replies.append(self._value(name))
         return r
 
@@ -81,11 +108,11 @@ class MountParams:
             {
                 "param_id": name.encode(),
                 "param_value": float(getattr(self.limits, self._fields[name])),
-                "param_type": MAV_PARAM_TYPE_REAL32,
+                "param_type": self.param_type,
                 "param_count": len(self.names),
                 "param_index": self.names.index(name),
             },
         )
 
 
-__all__ = ["PARAM_MESSAGES", "MountParams"]
+__all__ = ["PARAM_MESSAGES", "MountParams", "stored_value"]

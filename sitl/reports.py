@@ -11,7 +11,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from sitl.flavours.base import FlavourRules
-from sitl.flight import VehiclePose, wrap180
+from sitl.flight import VehiclePose
 from sitl.messages import (
     CAMERA_CAP_FLAGS_HAS_VIDEO_STREAM,
     DEVICE_CAPS,
@@ -33,6 +33,7 @@ from sitl.messages import (
     AttitudeSample,
     Outgoing,
 )
+from uav_tracker.geometry.angles import wrap_deg
 from uav_tracker.geometry.rotations import quaternion_from_euler_deg
 from uav_tracker.types import AngleLimits
 
@@ -96,7 +97,7 @@ def attitude_status(
     earth = rules.earth_frame_status and bool(flags & FLAG_YAW_LOCK)
     yaw, yaw_rate = att.yaw_deg, att.yaw_rate_deg_s
     if earth:
-        yaw, yaw_rate = wrap180(att.yaw_deg + heading_deg), att.yaw_rate_deg_s + vehicle_rate
+        yaw, yaw_rate = wrap_deg(att.yaw_deg + heading_deg), att.yaw_rate_deg_s + vehicle_rate
     q = quaternion_from_euler_deg(0.0, att.pitch_deg, yaw)
     delta, delta_rate = (
         (math.radians(heading_deg), math.radians(vehicle_rate)) if rules.earth_frame_status else (_NAN, _NAN)

@@ -66,7 +66,7 @@ from typing import Any
 from sitl import reports
 from sitl.config import SitlConfig
 from sitl.flavours import rules_for
-from sitl.flight import FlightModel, FlownPath, PathFlight, VehiclePose, wrap180
+from sitl.flight import FlightModel, FlownPath, PathFlight, VehiclePose
 from sitl.gimbal import GimbalModel, GimbalParams, intersect_limits
 from sitl.lockstep import LockstepFeed
 from sitl.manager import GimbalManager, ManagerConfig
@@ -89,6 +89,7 @@ from sitl.scene import Scene
 from sitl.video import MjpegStreamer
 from sitl.view import CameraView, WindowView
 from uav_tracker.errors import ConfigError, DataError
+from uav_tracker.geometry.angles import wrap_deg
 from uav_tracker.geometry.camera import VirtualCamera
 from uav_tracker.geometry.truth import ViewTruth, view_truth
 from uav_tracker.metrics import MonitoringMetrics, MonitoringResult, SingleTargetMetrics, SingleTargetResult
@@ -351,8 +352,8 @@ class SitlVehicle:
         """
         if self.camera is None:
             return gimbal_yaw_deg
-        turned = wrap180(self.flight.yaw_deg(t_s) - self.flight.start_yaw_deg)
-        return gimbal_yaw_deg if turned == 0.0 else wrap180(gimbal_yaw_deg + turned)
+        turned = wrap_deg(self.flight.yaw_deg(t_s) - self.flight.start_yaw_deg)
+        return gimbal_yaw_deg if turned == 0.0 else wrap_deg(gimbal_yaw_deg + turned)
 
     @property
     def attitude(self) -> GimbalAttitude:

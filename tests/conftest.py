@@ -2,10 +2,30 @@
 
 from __future__ import annotations
 
+import os
+import shutil
+import tempfile
 from pathlib import Path
 
 import pytest
 from data_kit import data_root
+
+from uav_tracker.cli._log_args import LOG_DIR_ENV
+
+_TEST_LOG_DIR: str | None = None
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """``run`` records every flight by default: in the tests (and their subprocesses) into a temporary
+    folder, never the repository's ``logs/`` nor a ``$UAV_TRACKER_LOG_DIR`` of the caller."""
+    global _TEST_LOG_DIR
+    _TEST_LOG_DIR = tempfile.mkdtemp(prefix="uav-tracker-test-logs-")
+    os.environ[LOG_DIR_ENV] = _TEST_LOG_DIR
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    if _TEST_LOG_DIR is not None:
+        shutil.rmtree(_TEST_LOG_DIR, ignore_errors=True)
 
 
 def _sequence(rel: str) -> Path:

@@ -7,7 +7,7 @@ import math
 
 import pytest
 
-from uav_tracker.geometry.rotations import Quaternion, euler_deg_from_quaternion, quaternion_from_euler_deg, wrap_deg
+from uav_tracker.geometry.rotations import Quaternion, euler_deg_from_quaternion, quaternion_from_euler_deg
 
 S = math.sqrt(0.5)
 
@@ -70,8 +70,3 @@ def test_gimbal_lock_is_clamped_and_nan_is_not_finite():
     assert euler_deg_from_quaternion(q)[1] == pytest.approx(90.0, abs=1e-3)
     assert not Quaternion(float("nan"), 0, 0, 0).is_finite()
     assert quaternion_from_euler_deg(1, 2, 3).is_finite()
-
-
-@pytest.mark.parametrize(("a", "b"), [(0, 0), (180, 180), (-180, 180), (190, -170), (-190, 170), (725, 5), (360, 0)])
-def test_wrap_deg(a, b):
-    assert wrap_deg(a) == pytest.approx(b)

@@ -68,7 +68,7 @@ def run_bridged(
             wait_for_viewer=True,
         ),
     )
-    link = MavlinkGimbalLink(MavlinkLinkConfig(url=f"udpin:127.0.0.1:{controller_port}", heartbeat_timeout_s=3.0))
+    link = MavlinkGimbalLink(MavlinkLinkConfig(url=f"udpin:127.0.0.1:{controller_port}"))  # default heartbeat timeout
     timeout_s = finish_timeout_s or 30.0 + 2.0 * bridge.frame_count / (bridge.fps * speed)
     stop = threading.Event()
     link.open()

@@ -48,6 +48,7 @@ from uav_tracker.geometry.truth import labelled_target_label
 from uav_tracker.link import wire
 from uav_tracker.link.camera import MavlinkCamera
 from uav_tracker.link.camera_protocol import CameraComponentConfig
+from uav_tracker.link.heartbeat import DEFAULT_HEARTBEAT_TIMEOUT_S
 from uav_tracker.link.mavlink import PROTOCOLS, MavlinkGimbalLink, MavlinkLinkConfig
 from uav_tracker.perception.methods import DETECTOR_METHODS, DetectorMethodConfig, detector_steering
 from uav_tracker.recording import Direction, Level, NullRecorder, Recorder, StepRecord, TruthRecord, records_nothing
@@ -96,8 +97,8 @@ class ReplayConfig:
     controller: ControllerConfig | None = None
     """None: the defaults with the camera's field of view."""
     lockstep_timeout_s: float = 2.0
-    heartbeat_timeout_s: float = 3.0
-    """Generous: a loaded machine must not turn a lock-step replay into a link loss."""
+    heartbeat_timeout_s: float = DEFAULT_HEARTBEAT_TIMEOUT_S
+    """The link's default (three missed beats): a loaded machine must not turn a lock-step replay into a link loss."""
     connect_timeout_s: float = 20.0
     finish_timeout_s: float = 20.0
     gcs_start: str = "none"
@@ -376,7 +377,8 @@ def _switch_on(gcs: SimulatedGroundStation, scene: Scene, sitl: Any, config: Rep
     found = gcs.wait_camera(config.connect_timeout_s)
     if found is None:
         raise SimulationError(
-            f"{name}: the simulated ground station heard no camera within {config.connect_timeout_s:g} s"
+            f"{name}: the simulated ground station found no camera that can track (CAMERA_INFORMATION with "
+            f"tracking flags) within {config.connect_timeout_s:g} s"
         )
     home_pitch, home_yaw = sitl.view.home  # the initial angles are offsets from the view's home
     pitch, yaw = home_pitch + config.initial_pitch_deg, home_yaw + config.initial_yaw_deg

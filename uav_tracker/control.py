@@ -35,6 +35,7 @@ from typing import ClassVar, Literal
 
 from uav_tracker.errors import ConfigError
 from uav_tracker.geometry import FieldOfView, displacement_to_angles_deg
+from uav_tracker.geometry.angles import angle_diff_deg, is_full_circle, wrap_deg
 from uav_tracker.types import AngleCommand, AngleLimits, Command, Displacement, GimbalAttitude, RateCommand
 
 ControlMode = Literal["angle", "rate"]
@@ -44,28 +45,14 @@ YawFrame = Literal["auto", "vehicle"]
 """The ``--yaw-frame`` names: setpoints locked to North when the heading is known, or always vehicle-relative."""
 YAW_FRAMES: tuple[YawFrame, ...] = ("auto", "vehicle")
 
-FULL_CIRCLE_DEG = 360.0 - 0.01
-"""Yaw limits at least this wide are the full circle (280 carries float32 radians: +-180 arrives as +-180.000005)."""
-
-
 def wraps_yaw(limits: AngleLimits) -> bool:
     """True when the yaw limits are the full circle: a yaw setpoint then wraps instead of clamping."""
-    return limits.yaw_max_deg - limits.yaw_min_deg >= FULL_CIRCLE_DEG
-
-
-def wrap_deg(angle_deg: float) -> float:
-    """``angle_deg`` in [-180, 180)."""
-    return (angle_deg + 180.0) % 360.0 - 180.0
-
-
-def yaw_step_deg(to_deg: float, from_deg: float) -> float:
-    """The shortest signed turn from ``from_deg`` to ``to_deg`` (in [-180, 180))."""
-    return wrap_deg(to_deg - from_deg)
+    return is_full_circle(limits.yaw_min_deg, limits.yaw_max_deg)
 
 
 def _yaw_delta(limits: AngleLimits, to_deg: float, from_deg: float) -> float:
     """How far yaw has to turn: the shortest way round on a full circle, else straight."""
-    return yaw_step_deg(to_deg, from_deg) if wraps_yaw(limits) else to_deg - from_deg
+    return angle_diff_deg(to_deg, from_deg) if wraps_yaw(limits) else to_deg - from_deg
 
 
 def _place_yaw(limits: AngleLimits, yaw_deg: float) -> float:
@@ -120,7 +107,7 @@ class _Axis:
         self.last_reported: float | None = None
 
     def diff(self, a: float, b: float) -> float:
-        return yaw_step_deg(a, b) if self.wrapped else a - b
+        return angle_diff_deg(a, b) if self.wrapped else a - b
 
 
 class WindUpGuard:

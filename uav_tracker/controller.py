@@ -58,9 +58,11 @@ from uav_tracker.control import (
     WindUpGuard,
     WindUpGuardConfig,
     YawFrame,
+    wraps_yaw,
 )
 from uav_tracker.errors import ConfigError, FrameError, ModelError, SourceError
 from uav_tracker.geometry import FieldOfView, angles_to_displacement
+from uav_tracker.geometry.angles import angle_diff_deg
 from uav_tracker.link.base import GimbalLink, LinkState
 from uav_tracker.recording import NullRecorder, Recorder, StepOutcome, StepRecord
 from uav_tracker.recovery import LostTargetRecovery, RecoveryConfig, RecoveryDecision, RecoveryStats
@@ -400,9 +402,10 @@ class Controller:
         base = self._pointing(att)
         if decision.target is None or base is None:
             return None
-        cfg = self.config
-        return angles_to_displacement(decision.target.pitch_deg - base.pitch_deg,
-                                      decision.target.yaw_deg - base.yaw_deg, cfg.fov, exact=cfg.exact_angles)
+        cfg, yaw = self.config, decision.target.yaw_deg
+        d_yaw = angle_diff_deg(yaw, base.yaw_deg) if wraps_yaw(self.link.limits()) else yaw - base.yaw_deg
+        return angles_to_displacement(decision.target.pitch_deg - base.pitch_deg, d_yaw, cfg.fov,
+                                      exact=cfg.exact_angles)
     def _heading(self, att: GimbalAttitude) -> float | None:
         """The heading to lock the setpoint to North with (``yaw_frame``), None: relative to the vehicle."""
         heading = att.vehicle_yaw_deg

@@ -14,7 +14,8 @@ does so, between the steering output and the control law, for every steering met
   have passed; then it is *lost* and does what ``on_lost`` says:
 
   - ``hold``: ``holding`` -- the gimbal stays where it points;
-  - ``home``: ``homing`` -- slews back to the home attitude at ``slew_rate_deg_s`` per axis, then
+  - ``home``: ``homing`` -- slews back to the home attitude at ``slew_rate_deg_s`` per axis (yaw the
+    short way round on a full-circle mount: 170 to -170 turns 20 deg across 180, not 340 through 0), then
     ``home`` -- stays there;
   - ``scan``: ``scanning`` -- slews to the home pitch and sweeps yaw between the gimbal's limits at
     ``slew_rate_deg_s``, turning at each limit;
@@ -41,6 +42,7 @@ from enum import StrEnum
 from typing import Literal
 
 from uav_tracker.errors import ConfigError
+from uav_tracker.geometry.angles import is_full_circle, turn_toward_deg, wrap_deg
 from uav_tracker.types import AngleCommand, AngleLimits
 
 OnLost = Literal["hold", "home", "scan"]
@@ -238,7 +240,10 @@ class LostTargetRecovery:
             return sp
         home = self.home or sp
         step = self.config.slew_rate_deg_s * dt_s
+        circle = is_full_circle(limits.yaw_min_deg, limits.yaw_max_deg)  # no stop at +-180: home the short way
         home_pitch, home_yaw = limits.clamp(home.pitch_deg, home.yaw_deg)
+        if circle:
+            home_yaw = wrap_deg(home.yaw_deg)
         pitch = _toward(sp.pitch_deg, home_pitch, step)
         if self.state is RecoveryState.SCANNING:
             yaw = sp.yaw_deg + self._scan_dir * step
@@ -246,7 +251,7 @@ class LostTargetRecovery:
                 yaw = min(max(yaw, limits.yaw_min_deg), limits.yaw_max_deg)
                 self._scan_dir = -self._scan_dir  # turn at the limit
         else:
-            yaw = _toward(sp.yaw_deg, home_yaw, step)
+            yaw = turn_toward_deg(sp.yaw_deg, home_yaw, step) if circle else _toward(sp.yaw_deg, home_yaw, step)
             if pitch == home_pitch and yaw == home_yaw:
                 self.state = RecoveryState.HOME
         self._setpoint = AngleCommand(pitch_deg=pitch, yaw_deg=yaw)

@@ -25,12 +25,14 @@ from sitl.gimbal import AngleSetpoint, RateSetpoint
 from sitl.messages import (
     MANAGER_COMPID,
     MAV_AUTOPILOT_ARDUPILOTMEGA,
+    MAV_PARAM_TYPE_INT16,
     MAV_RESULT_ACCEPTED,
     MAV_RESULT_FAILED,
     DropReason,
     is_finite,
     is_nan,
 )
+from uav_tracker.geometry.angles import FULL_TURN_DEG, HALF_TURN_DEG
 from uav_tracker.types import AngleLimits
 
 RATE_TIMEOUT_S = 3.0
@@ -64,7 +66,10 @@ class ArduPilotRules(FlavourRules):
             "MNT1_YAW_MAX": "yaw_max_deg",
         }
     )
-    """AP_Mount_Params (degrees, float); the backend clamps every target to them and 280 reports them."""
+    """AP_Mount_Params; the backend clamps every target to them and 280 reports them."""
+    limit_param_type = MAV_PARAM_TYPE_INT16
+    """Whole degrees: AP_Mount_Params.h declares them AP_Int16, so a PARAM_SET of -31.22 leaves -31
+    (AP_Param::set_float: nudged 0.01 away from zero, then truncated towards it)."""
 
     earth_frame_status = False
 
@@ -153,5 +158,9 @@ class ArduPilotRules(FlavourRules):
         return not (p[0] != 0 and p[1] != 0 and p[4] == 0 and p[5] == 0)
 
     def wrap_yaw_deg(self, yaw: float) -> float:
-        """AP_Mount_Backend::set_angle_target wraps body-frame yaw first (> 180 -> -360)."""
-        return yaw - 360.0 if yaw > 180.0 else yaw
+        """AP_Mount_Backend::set_angle_target wraps body-frame yaw first, its own way (> 180 -> -360).
+
+        "Custom wrap code (instead of wrap_180) to better handle yaw of <= -180": +180 itself and anything
+        below -180 are left for the clamp, unlike :func:`~uav_tracker.geometry.angles.wrap_deg`.
+        """
+        return yaw - FULL_TURN_DEG if yaw > HALF_TURN_DEG else yaw

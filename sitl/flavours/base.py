@@ -28,7 +28,7 @@ from types import MappingProxyType
 from typing import ClassVar
 
 from sitl.gimbal import AngleSetpoint, RateSetpoint, Setpoint
-from sitl.messages import FLAG_YAW_LOCK, MAV_RESULT_ACCEPTED, MAV_RESULT_DENIED, DropReason
+from sitl.messages import FLAG_YAW_LOCK, MAV_PARAM_TYPE_REAL32, MAV_RESULT_ACCEPTED, MAV_RESULT_DENIED, DropReason
 from uav_tracker.geometry.rotations import euler_deg_from_quaternion
 from uav_tracker.types import AngleLimits
 
@@ -95,6 +95,9 @@ class FlavourRules(ABC):
     limit_params: ClassVar[Mapping[str, str]] = MappingProxyType({})
     """Parameter name -> :class:`~uav_tracker.types.AngleLimits` field (deg) that PARAM_SET changes
     at run time (:mod:`sitl.params`); empty: the flavour's limits cannot be set by parameter."""
+    limit_param_type: ClassVar[int] = MAV_PARAM_TYPE_REAL32
+    """The MAV_PARAM_TYPE of :attr:`limit_params`: how a PARAM_SET value is stored (an integer type
+    truncates it, :func:`sitl.params.stored_value`) and what PARAM_VALUE's ``param_type`` says."""
 
     # --- streams --------------------------------------------------------------------------
     @abstractmethod

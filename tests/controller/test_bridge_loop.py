@@ -15,6 +15,7 @@ import pytest
 from ctl_fakes import ScriptedSteering
 from ctl_sitl import WalkerScene, free_port
 
+from sitl.bridge import LIMIT_PARAMS, exceeding_sides, whole_degrees_inside
 from sitl.flight import FlightConfig
 from sitl.scenes import SceneSpec, open_scene
 from sitl.vehicle import SitlConfig, SitlVehicle
@@ -24,7 +25,7 @@ from uav_tracker.controller import Controller, ControllerConfig
 from uav_tracker.geometry.camera import VirtualCamera
 from uav_tracker.link.mavlink import MavlinkGimbalLink, MavlinkLinkConfig
 from uav_tracker.steering import C3NetSteering, StaticSteering
-from uav_tracker.types import Displacement
+from uav_tracker.types import AngleLimits, Displacement
 
 METRICS = ("avg_targets_in_fov", "monitoring_time", "avg_centroid_distance_px")
 SCENE = SceneSpec(source="synthetic", seed=0, frames=60)
@@ -37,7 +38,9 @@ def test_the_bridge_closes_the_loop_within_ten_percent_of_replay():
     assert bridged["setpoints_sent"] > 30  # the controller steered, through the autopilot
     assert bridged["frames_outside_scene_range"] == 0  # the limits were set to the scene's range
     scene_range = VirtualCamera(open_scene(SCENE).frame_size).limits()
-    assert bridged["controller_limits_deg"]["yaw_max"] == pytest.approx(scene_range.yaw_max_deg, abs=0.05)
+    whole = whole_degrees_inside(exceeding_sides(AngleLimits(), scene_range))  # ArduPilot keeps whole degrees
+    assert bridged["controller_limits_deg"]["yaw_max"] == pytest.approx(whole["yaw_max_deg"], abs=0.05)  # 38
+    assert bridged["limits_set"] == {LIMIT_PARAMS[k]: v for k, v in whole.items()}
     assert bridged["fresh_attitude_pct"] > 50.0
     for key in METRICS:
         assert bridged[key] == pytest.approx(replay[key], rel=0.10), (key, bridged[key], replay[key])

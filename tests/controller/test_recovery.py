@@ -14,11 +14,12 @@ from uav_tracker.cli.run import StatusLine
 from uav_tracker.controller import Controller, ControllerConfig
 from uav_tracker.errors import ConfigError
 from uav_tracker.geometry import FieldOfView
+from uav_tracker.geometry.angles import angle_diff_deg
 from uav_tracker.geometry.boxes import Box, Target
 from uav_tracker.geometry.truth import view_truth
 from uav_tracker.recovery import RecoveryConfig, RecoveryState
 from uav_tracker.steering import C3NetSteering, OracleSteering
-from uav_tracker.types import AngleCommand, AngleLimits, Displacement, Frame
+from uav_tracker.types import AngleCommand, AngleLimits, Displacement, Frame, GimbalAttitude
 
 FOV = FieldOfView(h_deg=60.0, v_deg=40.0)
 S = RecoveryState
@@ -143,6 +144,35 @@ def test_a_given_home_attitude_and_the_rate_mode():
     assert all(abs(r.commanded_pitch_rate_deg_s) <= 15.0 + 1e-9 for r in homing)
     assert records[-1].recovery_state is S.HOME
     assert link.sent[-1].target == home  # rates of zero that hold the home attitude
+
+
+FULL_CIRCLE = AngleLimits(pitch_min_deg=-30, pitch_max_deg=30, yaw_min_deg=-180, yaw_max_deg=180)
+
+
+@pytest.mark.parametrize("mode", ["angle", "rate"])
+def test_home_on_a_full_circle_mount_turns_the_short_way_across_180(mode):
+    link = FakeGimbalLink(limits=FULL_CIRCLE, attitude=GimbalAttitude(pitch_deg=0.0, yaw_deg=170.0))
+    home = AngleCommand(pitch_deg=0.0, yaw_deg=-170.0)
+    records, _, link = run([EMPTY] * 40, 40, link=link, mode=mode, home=home, lost_after_s=0.0,
+                           slew_rate_deg_s=20.0)  # 2 deg per frame (the first one 1/30 s)
+    yaws = [170.0] + [getattr(c, "target", c).yaw_deg for c in link.sent]  # where the gimbal went, frame by frame
+    travel = sum(abs(angle_diff_deg(b, a)) for a, b in itertools.pairwise(yaws))
+    assert travel == pytest.approx(20.0)  # 170 -> 180 = -180 -> -170, not 340 deg back through 0
+    assert all(abs(y) >= 170.0 - 1e-9 for y in yaws) and max(abs(y) for y in yaws) >= 179.0
+    at_home = states(records).index(S.HOME)
+    assert at_home <= 11  # 20 deg at 2 deg per frame
+    assert all(y == pytest.approx(-170.0) for y in yaws[at_home + 1:])
+
+
+def test_home_on_a_mount_with_stops_still_turns_through_0():
+    limits = AngleLimits(pitch_min_deg=-30, pitch_max_deg=30, yaw_min_deg=-175, yaw_max_deg=175)
+    link = FakeGimbalLink(limits=limits, attitude=GimbalAttitude(pitch_deg=0.0, yaw_deg=170.0))
+    records, _, link = run([EMPTY] * 40, 40, link=link, home=AngleCommand(pitch_deg=0.0, yaw_deg=-170.0),
+                           lost_after_s=0.0, slew_rate_deg_s=100.0)  # 10 deg per frame
+    yaws = [170.0] + [r.commanded_yaw_deg for r in records]  # the first step is 1/30 s, then 0.1 s each
+    assert yaws[1:4] == pytest.approx([170.0 - 10.0 / 3.0, 160.0 - 10.0 / 3.0, 150.0 - 10.0 / 3.0])
+    assert all(b < a for a, b in itertools.pairwise(yaws[:35])) and any(abs(y) < 10.0 for y in yaws)
+    assert states(records).index(S.HOME) == 34 and yaws[-1] == -170.0
 
 
 def test_the_oracle_presence_is_whether_any_target_is_visible():

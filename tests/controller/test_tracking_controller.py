@@ -10,11 +10,12 @@ from ctl_fakes import FakeGimbalLink, ListSource, ScriptedSteering, bgr_frame
 from uav_tracker.controller import ControllerConfig
 from uav_tracker.errors import ConfigError, ModelError, TrackRequestError
 from uav_tracker.geometry import FieldOfView, angles_to_displacement, displacement_to_angles_deg
+from uav_tracker.geometry.angles import angle_diff_deg, wrap_deg
 from uav_tracker.recording import NullRecorder, StepOutcome
 from uav_tracker.tracking.controller import SlewConfig, TrackingController
 from uav_tracker.tracking.session import TrackingMode, TrackingSession
 from uav_tracker.tracking.target import TrackingState, TrackTarget
-from uav_tracker.types import AngleCommand, Displacement, GimbalAttitude
+from uav_tracker.types import AngleCommand, AngleLimits, Displacement, GimbalAttitude
 
 FOV = FieldOfView(h_deg=60.0, v_deg=40.0)
 
@@ -115,6 +116,56 @@ def test_a_slew_the_gimbal_does_not_follow_hands_over_after_the_timeout():
     assert outcomes[:4] == [StepOutcome.SLEWED] * 4 and outcomes[4:] == [StepOutcome.STEERED] * 2
     assert ctl.tracking_stats.slews_timed_out == 1
     assert any(level == "warning" and "not reached" in m for level, m in rec.events)
+
+
+class FullCircleGimbal(FakeGimbalLink):
+    """A full-circle mount (yaw limits -180..180) whose reported yaw ends on the far side of +-180 from the setpoint.
+
+    ``reads_180_as_plus``: it gets there but reports -180 as +180, the (-180, 180] convention of ArduPilot's
+    ``wrap_180``; ``deadband_deg``: it stops this short of the setpoint on the way there (the short way round)
+    and does not move for an error within it.
+    """
+
+    def __init__(self, yaw_deg: float, *, reads_180_as_plus: bool = False, deadband_deg: float = 0.0) -> None:
+        limits = AngleLimits(pitch_min_deg=-30, pitch_max_deg=30, yaw_min_deg=-180, yaw_max_deg=180)
+        super().__init__(limits=limits, attitude=GimbalAttitude(pitch_deg=0.0, yaw_deg=yaw_deg))
+        self.reads_180_as_plus = reads_180_as_plus
+        self.deadband_deg = deadband_deg
+
+    def send(self, command):
+        before = self.attitude()
+        sent = super().send(command)
+        att = self.attitude()
+        yaw = att.yaw_deg
+        if self.deadband_deg:
+            turn = angle_diff_deg(yaw, before.yaw_deg)
+            short_of = wrap_deg(yaw - math.copysign(self.deadband_deg, turn))
+            yaw = before.yaw_deg if abs(turn) <= self.deadband_deg else short_of
+        if self.reads_180_as_plus and yaw == -180.0:
+            yaw = 180.0
+        self.set_attitude(GimbalAttitude(pitch_deg=att.pitch_deg, yaw_deg=yaw, time_boot_ms=att.time_boot_ms))
+        return sent
+
+
+@pytest.mark.parametrize(
+    ("start_yaw", "x", "gimbal"),
+    [
+        (150.0, 1.0, {"reads_180_as_plus": True}),  # 150 + 30 -> -180, reported as +180
+        (170.0, 0.67, {"deadband_deg": 0.5}),  # 170 + 10.2 -> -179.8, the gimbal stops at +179.7
+    ],
+)
+def test_a_slew_across_180_settles_at_once_without_the_timeout_warning(start_yaw, x, gimbal):
+    link = FullCircleGimbal(start_yaw, **gimbal)
+    ctl, session, link, rec = make(ScriptedSteering([Displacement(0.0, 0.0)]), link=link)
+    session.start(TrackTarget.point(x, 0.5))
+    outcomes = [ctl.step(bgr_frame(0)).outcome]
+    slew_target, reached = link.sent[0].yaw_deg, link.attitude().yaw_deg
+    assert slew_target < -179.0 and reached > 179.0 and abs(angle_diff_deg(reached, slew_target)) <= 0.5
+    outcomes += [ctl.step(bgr_frame(i)).outcome for i in range(1, 70)]  # 2.3 s of frames 33 ms apart
+    assert outcomes[:2] == [StepOutcome.SLEWED, StepOutcome.STEERED]  # reached on the next frame, not after 2 s
+    assert ctl.tracking_stats.slews_timed_out == 0
+    assert not [m for level, m in rec.events if level == "warning"]
+    assert any("slew reached" in m for _, m in rec.events)
 
 
 def test_stop_goes_idle_and_a_model_hold_is_coasting():

@@ -71,7 +71,7 @@ class GroundStation:
         p = [*params, *([NAN] * (7 - len(params)))]
         mark = self.mark()
         self.send(self._proto.command_long_encode(target[0], target[1], command, confirmation, *p))
-        ack = self.wait_for("COMMAND_ACK", lambda m: m.command == command, since=mark, timeout_s=timeout_s)
+        ack = self.wait_for("COMMAND_ACK", lambda m: m.command == command, since=mark, src=target, timeout_s=timeout_s)
         return int(ack.result)
 
     def track_rectangle(self, x0: float, y0: float, x1: float, y1: float, **kw: Any) -> int:

@@ -14,10 +14,12 @@ import pytest
 from link_peers import DENIED, EventRecorder, FakeAutopilot, FlatScene, free_udp_port, wait_until
 
 from sitl.vehicle import SitlConfig, SitlVehicle
+from uav_lab.replay import ReplayConfig
 from uav_tracker.cli import build_parser
 from uav_tracker.cli import main as cli_main
 from uav_tracker.errors import GimbalRefusedError
 from uav_tracker.link.base import LinkState
+from uav_tracker.link.heartbeat import DEFAULT_HEARTBEAT_TIMEOUT_S
 from uav_tracker.link.mavlink import MavlinkGimbalLink, MavlinkLinkConfig
 from uav_tracker.types import AngleCommand
 
@@ -38,26 +40,36 @@ def _steers(link: MavlinkGimbalLink, sitl: SitlVehicle, yaw_deg: float) -> bool:
 
 
 # --- the heartbeat timeout's default ---------------------------------------------------------------
-def test_the_default_heartbeat_timeout_notices_a_silent_autopilot_within_two_seconds():
+DEFAULT_AT_MOST_S = 5.0
+"""However the default is chosen (3 s: three missed beats at 1 Hz), a silent autopilot is noticed within this."""
+
+
+def test_the_default_heartbeat_timeout_notices_a_silent_autopilot_within_five_seconds():
     port = free_udp_port()
     sitl = _sitl("px4", port)
     rec = EventRecorder()
     link = MavlinkGimbalLink(MavlinkLinkConfig(url=f"udpin:127.0.0.1:{port}"), rec)  # no timeout given: the default
     try:
         link.connect(timeout_s=20)
-        sitl.reboot(down_s=4.0)
+        sitl.reboot(down_s=DEFAULT_AT_MOST_S + 3.0)
         t0 = time.monotonic()
-        assert link.wait_state(LinkState.LOST, timeout_s=2.5) is LinkState.LOST
-        assert time.monotonic() - t0 < 2.5
+        assert link.wait_state(LinkState.LOST, timeout_s=DEFAULT_AT_MOST_S) is LinkState.LOST
+        assert time.monotonic() - t0 < DEFAULT_AT_MOST_S
         assert link.send(AngleCommand(pitch_deg=0.0, yaw_deg=5.0)) is None
     finally:
         link.disconnect()
         sitl.stop()
 
 
-def test_run_uses_the_link_default_heartbeat_timeout():
+def test_run_uses_the_link_default_heartbeat_timeout_of_three_missed_beats():
     args = build_parser().parse_args(["run", "--connect", "udpin:0.0.0.0:14550", "--video", "x"])
-    assert args.heartbeat_timeout == MavlinkLinkConfig(url="udpin:0.0.0.0:14550").heartbeat_timeout_s <= 2.0
+    default_s = MavlinkLinkConfig(url="udpin:0.0.0.0:14550").heartbeat_timeout_s
+    assert args.heartbeat_timeout == default_s == DEFAULT_HEARTBEAT_TIMEOUT_S
+    assert 3.0 <= default_s <= DEFAULT_AT_MOST_S  # three missed 1 Hz beats at least; bounded above
+    assert ReplayConfig().heartbeat_timeout_s == default_s  # one default: replay's too
+    short = build_parser().parse_args(["run", "--connect", "udpin:0.0.0.0:14550", "--video", "x",
+                                       "--heartbeat-timeout", "1.5"])  # fmt: skip
+    assert short.heartbeat_timeout == 1.5  # a shorter one stays an option
 
 
 # --- reboots ---------------------------------------------------------------------------------------

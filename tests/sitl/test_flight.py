@@ -7,8 +7,9 @@ import threading
 
 import pytest
 
-from sitl.flight import FlightConfig, FlightModel, wrap180
+from sitl.flight import FlightConfig, FlightModel
 from uav_tracker.errors import ConfigError
+from uav_tracker.geometry.angles import wrap_deg
 
 
 def _model(heading: float = 0.0, **kw) -> FlightModel:
@@ -46,7 +47,7 @@ def test_orbit_keeps_its_radius_and_speed_with_the_nose_on_the_centre():
         dn, de = centre[0] - p.north_m, centre[1] - p.east_m
         assert math.hypot(dn, de) == pytest.approx(25.0)
         assert math.hypot(p.vn_m_s, p.ve_m_s) == pytest.approx(5.0)
-        assert wrap180(math.degrees(math.atan2(de, dn)) - p.yaw_deg) == pytest.approx(0.0, abs=1e-9)
+        assert wrap_deg(math.degrees(math.atan2(de, dn)) - p.yaw_deg) == pytest.approx(0.0, abs=1e-9)
         assert p.altitude_m == 40.0 and p.yaw_rate_deg_s == pytest.approx(math.degrees(5.0 / 25.0))
     assert m.pose(3.0).pitch_deg < 0  # leaning towards the centre (ahead) to turn
 
@@ -57,7 +58,7 @@ def test_orbit_along_the_course_starts_flying_along_the_heading_banked_into_the_
     assert (p.vn_m_s, p.ve_m_s) == (pytest.approx(5.0), pytest.approx(0.0, abs=1e-9))
     assert p.yaw_deg == pytest.approx(0.0, abs=1e-9)
     assert p.roll_deg < 0  # anticlockwise: the centre on the left, rolled left
-    assert m.pose(10.0).yaw_deg == pytest.approx(wrap180(-math.degrees(10 * 5.0 / 20.0)))
+    assert m.pose(10.0).yaw_deg == pytest.approx(wrap_deg(-math.degrees(10 * 5.0 / 20.0)))
 
 
 def test_transit_flies_the_course_pitched_forward():
@@ -133,6 +134,6 @@ def test_bad_flight_configs_fail_at_construction_naming_the_value(kw, match):
         FlightConfig(**kw)
 
 
-def test_wrap180_leaves_angles_in_range_untouched():
-    assert wrap180(0.1) == 0.1 and wrap180(-180.0) == -180.0
-    assert wrap180(180.0) == -180.0 and wrap180(540.5) == pytest.approx(-179.5)
+def test_wrap_deg_leaves_angles_in_range_untouched():
+    assert wrap_deg(0.1) == 0.1 and wrap_deg(-180.0) == -180.0
+    assert wrap_deg(180.0) == -180.0 and wrap_deg(540.5) == pytest.approx(-179.5)

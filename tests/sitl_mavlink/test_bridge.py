@@ -14,9 +14,9 @@ import pytest
 from pymavlink.dialects.v20 import all as mavlink2
 from sitl_testkit import MavClient, TexturedScene, free_udp_port
 
-from sitl.bridge import BridgeConfig, CameraBridge, exceeding_sides
+from sitl.bridge import BridgeConfig, CameraBridge, exceeding_sides, whole_degrees_inside
 from sitl.flavours import rules_for
-from sitl.messages import Incoming
+from sitl.messages import MAV_PARAM_TYPE_INT16, Incoming
 from sitl.params import MountParams
 from sitl.scenes import SceneSpec, open_scene
 from sitl.vehicle import SitlConfig, SitlVehicle
@@ -123,6 +123,50 @@ def test_param_set_changes_the_ardupilot_limits_and_px4_has_no_such_params():
     assert params.handle(Incoming("PARAM_SET", 245, 190, {**set_yaw, "param_id": b"NOPE"})).replies == []
     px4 = MountParams(rules_for("px4"), rules_for("px4").mount_limits)
     assert px4.handle(Incoming("PARAM_SET", 245, 190, set_yaw)).replies == []
+
+
+def test_ardupilot_keeps_the_mount_limits_as_whole_degrees_the_way_ap_param_sets_an_int16():
+    """AP_Mount_Params' MNT1_PITCH/YAW_MIN/MAX are AP_Int16: a float PARAM_SET is nudged 0.01 away from 0, truncated."""
+    rules = rules_for("ardupilot")
+    params = MountParams(rules, rules.mount_limits)
+    def set_(name: str, value: float):
+        fields = {"target_system": 1, "target_component": 1, "param_id": name.encode(), "param_value": value}
+        (reply,) = params.handle(Incoming("PARAM_SET", 245, 190, fields)).replies
+        assert reply.fields["param_type"] == MAV_PARAM_TYPE_INT16
+        return reply.fields["param_value"]
+
+    assert set_("MNT1_PITCH_MIN", -31.22) == -31.0 and params.limits.pitch_min_deg == -31.0
+    assert set_("MNT1_PITCH_MAX", 20.7) == 20.0 and params.limits.pitch_max_deg == 20.0
+    assert set_("MNT1_YAW_MAX", 4.999) == 5.0  # the nudge: 5.009 -> 5, not 4
+    assert set_("MNT1_YAW_MIN", -0.004) == 0.0 and params.limits.yaw_min_deg == 0.0
+    assert set_("MNT1_YAW_MIN", -38.95) == -38.0
+    (read,) = params.handle(Incoming("PARAM_REQUEST_LIST", 245, 190, {"target_system": 1})).replies[:1]
+    assert read.fields["param_type"] == MAV_PARAM_TYPE_INT16 and read.fields["param_value"] == -31.0
+
+
+def test_bridge_set_limits_sets_whole_degrees_inside_the_scene_and_reports_what_was_set():
+    rec = TruthRecorder()
+    ap = SitlVehicle(None, SitlConfig(mavlink_url="udpin:127.0.0.1:0", autopilot_only=True, lockstep=False))
+    ap.start()  # bound first: the bridge sends to it, it answers the address it heard
+    scene = TexturedScene(frames=6)
+    scene_range = VirtualCamera(scene.frame_size).limits()  # pitch +-23.41, yaw +-30 (less 4e-15)
+    cfg = BridgeConfig(autopilot_url=f"udpout:127.0.0.1:{ap.mavlink_port}", video_url=VIDEO, max_frames=1,
+                       speed=10.0, set_limits=True, connect_timeout_s=10.0)  # fmt: skip
+    bridge = CameraBridge(scene, cfg, recorder=rec)
+    try:
+        bridge.start()
+        assert bridge.wait_finished(10)
+    finally:
+        bridge.stop()
+        ap.stop()
+    assert bridge.error is None
+    report = bridge.report()
+    assert report["limits_set"] == {"MNT1_PITCH_MIN": -23.0, "MNT1_YAW_MIN": -30.0, "MNT1_YAW_MAX": 30.0}
+    lim = ap.manager.limits
+    assert (lim.pitch_min_deg, lim.pitch_max_deg, lim.yaw_min_deg, lim.yaw_max_deg) == (-23.0, 20.0, -30.0, 30.0)
+    assert report["limits_warning"] is None and not exceeding_sides(bridge.autopilot_limits, scene_range)
+    said = [m for _, m in rec.events if "MNT1_PITCH_MIN" in m and "set" in m]
+    assert said and "-23" in said[-1], rec.events
 
 
 def test_param_set_over_mavlink_reaches_the_manager_and_the_gimbal():
@@ -253,6 +297,8 @@ def test_bridge_config_is_validated():
         BridgeConfig(autopilot_url="udpin:127.0.0.1:14550", video_url="rtsp://x")
     with pytest.raises(ConfigError, match="attitude_rate_hz"):
         BridgeConfig(autopilot_url="udpin:127.0.0.1:14550", video_url=VIDEO, attitude_rate_hz=0.0)
+    with pytest.raises(ConfigError, match="is a camera's"):  # it answers no camera protocol
+        BridgeConfig(autopilot_url="udpin:127.0.0.1:14550", video_url=VIDEO, component_id=101)
     with pytest.raises(ConfigError, match="lockstep"):
         SitlConfig(autopilot_only=True)
     with pytest.raises(ConfigError, match="no scene"):
@@ -298,3 +344,5 @@ def test_the_synthetic_scene_range_is_what_the_bridge_compares_with():
     rng = VirtualCamera(scene.frame_size).limits()
     assert exceeding_sides(AngleLimits(), rng) == {"pitch_min_deg": rng.pitch_min_deg, "yaw_min_deg": rng.yaw_min_deg,
                                                    "yaw_max_deg": rng.yaw_max_deg}  # fmt: skip
+    assert whole_degrees_inside(exceeding_sides(AngleLimits(), rng)) == {  # pitch -31.22, yaw +-38.95
+        "pitch_min_deg": -31.0, "yaw_min_deg": -38.0, "yaw_max_deg": 38.0}  # fmt: skip

@@ -147,7 +147,7 @@ def latency_bench(scene: Scene, *, frames: int, steering: SteeringMethod, flavou
     port = free_udp_port()
     ctx = multiprocessing.get_context("spawn")
     stop = ctx.Event()
-    link = MavlinkGimbalLink(MavlinkLinkConfig(url=f"udpin:127.0.0.1:{port}", heartbeat_timeout_s=3.0))
+    link = MavlinkGimbalLink(MavlinkLinkConfig(url=f"udpin:127.0.0.1:{port}"))  # the default heartbeat timeout
     link.open()
     child = ctx.Process(target=_sitl_child, args=(port, flavour, stop), daemon=True)
     child.start()

@@ -13,6 +13,7 @@ from uav_lab.cli._scene_args import SCENE_HELP, add_scene_arguments, add_vehicle
 from uav_tracker.cli._log_args import open_log
 from uav_tracker.cli.run import add_controller_arguments, controller_config_from_args
 from uav_tracker.perception.names import DETECTOR_METHODS
+from uav_tracker.resources import checkout_path
 
 EPILOG = """examples:
   uav-tracker replay synthetic --frames 300                 # the README's main job
@@ -38,7 +39,8 @@ def _add_scene_arguments(p: argparse.ArgumentParser) -> None:
                            "synthetic-stranding: 1400)")
 
 
-DEFAULT_YOLO_DIR = Path(__file__).resolve().parents[2].parent / "shared" / "models" / "yolov3-tiny"
+YOLO_DIR_IN_CHECKOUT = "../shared/models/yolov3-tiny"
+"""``--yolo-dir``'s default: beside a source checkout only (an installed package says so and asks for it)."""
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -66,8 +68,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="steering: c3net (default), hog / tinyyolo / pdn (detector + SORT baselines), oracle (true centroid; "
         "on a single-target scene the labelled target) or static (camera never moves)",
     )
-    p.add_argument("--yolo-dir", default=str(DEFAULT_YOLO_DIR),
-                   help="tinyyolo: folder with yolov3-tiny.cfg + yolov3-tiny.weights (default: ../shared/models)")
+    p.add_argument("--yolo-dir", default=None,
+                   help="tinyyolo: folder with yolov3-tiny.cfg + yolov3-tiny.weights (default, in a source checkout: "
+                   f"{YOLO_DIR_IN_CHECKOUT})")
     p.add_argument("--pdn-model", type=Path, default=None, help="pdn: the PDN ONNX file (default models/pdn.onnx)")
     add_controller_arguments(p)
     p.add_argument(
@@ -112,7 +115,13 @@ def main(args: argparse.Namespace) -> int:
     )
     from uav_tracker.perception.methods import DetectorMethodConfig
 
-    detectors = DetectorMethodConfig(yolo_dir=Path(args.yolo_dir),
+    if args.yolo_dir is not None:
+        yolo_dir: Path | None = Path(args.yolo_dir)
+    elif args.method == "tinyyolo":
+        yolo_dir = checkout_path(YOLO_DIR_IN_CHECKOUT, "tinyyolo's YOLOv3-tiny files", "--yolo-dir")
+    else:
+        yolo_dir = None
+    detectors = DetectorMethodConfig(yolo_dir=yolo_dir,
                                      **({"pdn_model": args.pdn_model} if args.pdn_model else {}))
     factory = steering_factory(
         args.method, model=args.model, backend=args.backend, threads=args.threads, detectors=detectors

@@ -91,8 +91,9 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--set-limits",
         action="store_true",
         help="set the autopilot's gimbal limits (ArduPilot MNT1_PITCH_MIN/MAX, MNT1_YAW_MIN/MAX) into the scene's "
-        "range with PARAM_SET when they exceed it (default: only warn). Start the bridge before the controller, "
-        "which reads the limits once when it connects",
+        "range with PARAM_SET when they exceed it (default: only warn), in whole degrees as ArduPilot stores them "
+        "(a minimum rounded up, a maximum down); prints what the autopilot confirmed. Start the bridge before the "
+        "controller, which reads the limits once when it connects",
     )
     b.add_argument(
         "--wait-for-viewer",

@@ -14,14 +14,24 @@ from typing import TYPE_CHECKING, Any
 
 from uav_tracker.cli._log_args import add_log_arguments, open_log
 from uav_tracker.cli._recovery_args import add_recovery_arguments, recovery_config_from_args
+from uav_tracker.cli.run_config import (
+    RunConfig,
+    apply_config_file,
+    load_config_file,
+    option_specs,
+    track_explicit,
+)
 from uav_tracker.control import CONTROL_MODES
 from uav_tracker.errors import ConfigError
 from uav_tracker.geometry import FieldOfView, vertical_fov_deg
+from uav_tracker.link.heartbeat import DEFAULT_HEARTBEAT_TIMEOUT_S
 from uav_tracker.perception.names import DETECTOR_METHODS
 from uav_tracker.tracking.session import TRACKING_MODES
 
 if TYPE_CHECKING:
     from uav_tracker.controller import ControllerConfig
+    from uav_tracker.link.camera_protocol import CameraComponentConfig
+    from uav_tracker.link.mavlink import MavlinkLinkConfig
     from uav_tracker.steering import SteeringMethod
 
 EPILOG = """examples:
@@ -30,6 +40,18 @@ EPILOG = """examples:
   uav-tracker run --connect /dev/ttyACM0:921600 --video rtsp://10.0.0.5/stream --protocol v2 \\
       --signing-key ~/.mavlink.key --quiet
   uav-tracker run --connect udpin:0.0.0.0:14550 --video 0 --start idle    # the ground station starts tracking
+  uav-tracker run --config examples/flight.toml --gain 0.8     # a config file; flags given here override it
+  uav-tracker run --config examples/flight.toml --print-config # the effective configuration, as TOML
+
+config file (--config FILE.toml): every option above, one section each -- [link] [video] [steering]
+  [control] [recovery] [camera] [log] [console] -- keyed by the option's name with _ for -
+  (heartbeat_timeout = 3.0); [log] enabled = false is --no-log, [control] wind_up_guard = false
+  --no-wind-up-guard. Flags on the command line override the file; an unknown key, a value of the wrong
+  type or not among the choices is an error naming the key. --print-config writes the lot.
+
+flight logs: every run is recorded (--no-log: not) to --log-dir (default $UAV_TRACKER_LOG_DIR or logs/),
+  in files of --log-rotate-mb; the folder's recordings are capped at --log-max-mb: at the cap the oldest
+  ones are deleted, so recording goes on and the newest flight is kept.
 
 ground station control (the MAVLink camera protocol):
   run announces a camera on the --connect link (HEARTBEAT MAV_TYPE_CAMERA from component --camera-id,
@@ -49,8 +71,11 @@ ground station control (the MAVLink camera protocol):
 """
 
 
-def add_controller_arguments(p: argparse.ArgumentParser) -> None:
-    """Options shared by ``run`` and ``replay``: the steering model and the control law."""
+def add_controller_arguments(p: argparse.ArgumentParser, *, log_by_default: bool = False) -> None:
+    """Options shared by ``run`` and ``replay``: the steering model and the control law (and ``--log``).
+
+    ``log_by_default``: record every run unless ``--no-log`` (``run``), rotated and capped by size.
+    """
     p.add_argument("--model", default=None, help="C3Net model file (default: the shipped models/c3net.onnx)")
     p.add_argument("--backend", choices=("onnx", "torch"), default="onnx", help="inference backend (default onnx)")
     p.add_argument("--threads", type=int, default=1, help="inference threads (default 1)")
@@ -82,7 +107,7 @@ def add_controller_arguments(p: argparse.ArgumentParser) -> None:
         "while the vehicle turns; vehicle: always relative to the vehicle's nose (the view turns with the vehicle "
         "until the next setpoint). Legacy DO_MOUNT_CONTROL is always vehicle-relative",
     )
-    add_log_arguments(p)
+    add_log_arguments(p, record_by_default=log_by_default)
 
 
 def controller_config_from_args(args: argparse.Namespace, fov: FieldOfView) -> ControllerConfig:
@@ -115,17 +140,31 @@ def register(sub: argparse._SubParsersAction) -> None:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    track_explicit(p)  # before the options: which ones the command line gave (they override --config)
+    p.add_argument(
+        "--config",
+        metavar="FILE.toml",
+        default=None,
+        help="read the options from a TOML file (see below and examples/flight.toml); flags given here override it",
+    )
+    p.add_argument(
+        "--print-config",
+        action="store_true",
+        help="write the effective configuration (the file's and the flags' options) as TOML to stdout and exit",
+    )
     p.add_argument(
         "--connect",
-        required=True,
+        default=None,
         metavar="URL",
-        help="MAVLink URL: udpin:0.0.0.0:14550, udpout:HOST:PORT, tcp:HOST:PORT or DEVICE[:BAUD]",
+        help="MAVLink URL: udpin:0.0.0.0:14550, udpout:HOST:PORT, tcp:HOST:PORT or DEVICE[:BAUD] (required, "
+        "here or as [link] connect in --config)",
     )
     p.add_argument(
         "--video",
-        required=True,
+        default=None,
         metavar="SRC",
-        help="frames: a video file, a device index, an rtsp/udp/http URL, or an image folder",
+        help="frames: a video file, a device index, an rtsp/udp/http URL, or an image folder (required, here or "
+        "as [video] video in --config)",
     )
     p.add_argument("--fov-h", type=float, default=60.0, help="camera horizontal field of view [deg] (default 60)")
     p.add_argument(
@@ -134,7 +173,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         default=None,
         help="camera vertical field of view [deg] (default: from --fov-h and a 4:3 image)",
     )
-    add_controller_arguments(p)
+    add_controller_arguments(p, log_by_default=True)
     p.add_argument(
         "--method",
         choices=("c3net", *DETECTOR_METHODS, "static"),
@@ -175,14 +214,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--heartbeat-timeout",
         type=float,
-        default=1.0,
-        help="seconds without autopilot HEARTBEAT before the link counts as lost (default 1)",
+        default=DEFAULT_HEARTBEAT_TIMEOUT_S,
+        metavar="S",
+        help=f"seconds without an autopilot HEARTBEAT before the link counts as lost and commanding stops "
+        f"(default {DEFAULT_HEARTBEAT_TIMEOUT_S:g}: three missed beats at the 1 Hz PX4 and ArduPilot send; "
+        "a shorter one, down to just over 1, notices a dead link sooner but can flap on a busy link)",
     )
     p.add_argument("--loop", action="store_true", help="image folder: start again after the last image")
     p.add_argument("--fps", type=float, default=None, help="image folder: deliver at this frame rate")
     p.add_argument("--max-frames", type=int, default=None, help="stop after this many frames")
     p.add_argument("--quiet", action="store_true", help="no status line")
-    p.set_defaults(func=main)
+    p.set_defaults(func=main, option_specs=option_specs(p))
 
 
 class StatusLine:
@@ -237,29 +279,26 @@ class StatusLine:
 
 def main(args: argparse.Namespace) -> int:
     from uav_tracker.link.camera import MavlinkCamera
-    from uav_tracker.link.camera_protocol import CameraComponentConfig
-    from uav_tracker.link.mavlink import MavlinkGimbalLink, MavlinkLinkConfig
+    from uav_tracker.link.mavlink import MavlinkGimbalLink
     from uav_tracker.sources import open_source
     from uav_tracker.tracking.controller import TrackingController
     from uav_tracker.tracking.session import TrackingMode, TrackingSession
 
-    fov_v = args.fov_v if args.fov_v is not None else vertical_fov_deg(args.fov_h, (4, 3))
-    fov = FieldOfView(h_deg=args.fov_h, v_deg=fov_v)
-    if args.max_frames is not None and args.max_frames < 1:
-        raise ConfigError(f"--max-frames must be >= 1, got {args.max_frames}")
-    config = controller_config_from_args(args, fov)
-    link_config = MavlinkLinkConfig(
-        url=args.connect,
-        system_id=args.system_id,
-        component_id=args.component_id,
-        protocol=args.protocol,
-        signing_key_path=args.signing_key,
-        heartbeat_timeout_s=args.heartbeat_timeout,
-        control_on_connect=args.start == "tracking",
-    )
-    camera_config = CameraComponentConfig(component_id=args.camera_id, status_rate_hz=args.tracking_status_rate)
-    if camera_config.component_id == link_config.component_id:
-        raise ConfigError(f"--camera-id {args.camera_id} is our --component-id too: pick another")
+    file_values = {}
+    if args.config is not None:
+        file_values = load_config_file(args.config, args.option_specs)
+        apply_config_file(args, file_values)
+    if args.print_config:
+        sys.stdout.write(RunConfig.from_namespace(args).to_toml())
+        return 0
+    for dest, key in (("connect", "[link] connect"), ("video", "[video] video")):
+        if getattr(args, dest) is None:
+            raise ConfigError(f"--{dest} is required (on the command line or as {key} in --config)")
+    try:
+        config, link_config, camera_config = _configs(args)
+    except ConfigError as e:
+        raise _name_the_key(e, args, file_values) from e
+    fov = config.fov
     steering = _steering(args)
     source = open_source(args.video, loop=args.loop, fps=args.fps)
     recorder = open_log(args)
@@ -284,6 +323,7 @@ def main(args: argparse.Namespace) -> int:
                 "protocol": args.protocol,
                 "start": args.start,
                 "camera_component_id": camera_config.component_id,
+                "config_file": None if args.config is None else str(Path(args.config).resolve()),
             }
         )
         source.open()
@@ -308,6 +348,47 @@ def main(args: argparse.Namespace) -> int:
         for s, handler in previous.items():
             signal.signal(s, handler)
     return 0
+
+
+def _configs(args: argparse.Namespace) -> tuple[ControllerConfig, MavlinkLinkConfig, CameraComponentConfig]:
+    """The library's configs the options describe, validated (ConfigError for a bad value)."""
+    from uav_tracker.link.camera_protocol import CameraComponentConfig
+    from uav_tracker.link.mavlink import MavlinkLinkConfig
+
+    fov_v = args.fov_v if args.fov_v is not None else vertical_fov_deg(args.fov_h, (4, 3))
+    fov = FieldOfView(h_deg=args.fov_h, v_deg=fov_v)
+    if args.max_frames is not None and args.max_frames < 1:
+        raise ConfigError(f"--max-frames must be >= 1, got {args.max_frames}")
+    config = controller_config_from_args(args, fov)
+    link_config = MavlinkLinkConfig(
+        url=args.connect,
+        system_id=args.system_id,
+        component_id=args.component_id,
+        protocol=args.protocol,
+        signing_key_path=args.signing_key,
+        heartbeat_timeout_s=args.heartbeat_timeout,
+        control_on_connect=args.start == "tracking",
+    )
+    camera_config = CameraComponentConfig(component_id=args.camera_id, status_rate_hz=args.tracking_status_rate)
+    if camera_config.component_id == link_config.component_id:
+        raise ConfigError(f"--camera-id {args.camera_id} is our --component-id too: pick another")
+    return config, link_config, camera_config
+
+
+def _name_the_key(error: ConfigError, args: argparse.Namespace, file_values: dict[str, tuple[str, Any]]) -> ConfigError:
+    """``error``, naming the config file's key that causes it when one does on its own (else ``error``)."""
+    defaults = {dest: spec.default for dest, spec in args.option_specs.items()}
+    defaults["connect"] = defaults["connect"] or "udpin:0.0.0.0:14550"
+    explicit = getattr(args, "explicit_options", frozenset())
+    for dest, (key, value) in file_values.items():
+        if dest in explicit:
+            continue
+        alone = argparse.Namespace(**{**defaults, dest: value})
+        try:
+            _configs(alone)
+        except ConfigError as e:
+            return ConfigError(f"{args.config}: {key} = {value!r}: {e}")
+    return error
 
 
 def _steering(args: argparse.Namespace) -> SteeringMethod:

@@ -1,6 +1,7 @@
 """Geometry shared by the onboard controller, training and the simulator.
 
 * :mod:`~uav_tracker.geometry.image`: the control label, the field of view and paper Eq. 1;
+* :mod:`~uav_tracker.geometry.angles`: wrapping angles (yaw in [-180, 180)), the short way round, the full circle;
 * :mod:`~uav_tracker.geometry.rotations`: Euler angles <-> quaternions (MAVLink Z-Y-X, FRD);
 * :mod:`~uav_tracker.geometry.boxes`: pixel boxes and annotated targets;
 * :mod:`~uav_tracker.geometry.camera`: the virtual pan/tilt camera (a window in a larger frame);

@@ -82,14 +82,4 @@ def euler_deg_from_quaternion(q: Quaternion | Sequence[float]) -> tuple[float, f
     return math.degrees(roll), math.degrees(pitch), math.degrees(yaw)
 
 
-def wrap_deg(angle_deg: float) -> float:
-    """An angle in degrees wrapped to ``(-180, 180]``."""
-    a = math.fmod(angle_deg, 360.0)
-    if a <= -180.0:
-        a += 360.0
-    elif a > 180.0:
-        a -= 360.0
-    return a
-
-
-__all__ = ["Quaternion", "euler_deg_from_quaternion", "quaternion_from_euler_deg", "wrap_deg"]
+__all__ = ["Quaternion", "euler_deg_from_quaternion", "quaternion_from_euler_deg"]

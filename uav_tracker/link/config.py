@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 from uav_tracker.errors import ConfigError
+from uav_tracker.link.heartbeat import DEFAULT_HEARTBEAT_TIMEOUT_S
 from uav_tracker.link.wire import parse_url
 from uav_tracker.types import AngleLimits
 
@@ -32,8 +33,9 @@ class MavlinkLinkConfig:
     target_system: int | None = None
     """Autopilot sysid to use; None = the first autopilot heard."""
     heartbeat_interval_s: float = 1.0
-    heartbeat_timeout_s: float = 1.0
-    """No autopilot HEARTBEAT for this long -> LOST (PX4 and ArduPilot heartbeat at 1 Hz)."""
+    heartbeat_timeout_s: float = DEFAULT_HEARTBEAT_TIMEOUT_S
+    """No autopilot HEARTBEAT for this long -> LOST (PX4 and ArduPilot heartbeat at 1 Hz: the default, 3 s,
+    is three missed beats)."""
     command_timeout_s: float = 0.5
     retries: int = 3
     attitude_rate_hz: float = 20.0

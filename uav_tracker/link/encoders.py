@@ -43,6 +43,7 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
+from uav_tracker.geometry.angles import wrap_deg
 from uav_tracker.geometry.rotations import quaternion_from_euler_deg
 from uav_tracker.link import wire
 from uav_tracker.types import AngleCommand, AngleLimits, Command, RateCommand, Sent
@@ -59,13 +60,6 @@ _EARTH_SETPOINT_FLAGS = (
     | wire.GIMBAL_MANAGER_FLAGS_YAW_LOCK
     | wire.GIMBAL_MANAGER_FLAGS_YAW_IN_EARTH_FRAME
 )
-
-
-def _wrap180(angle_deg: float) -> float:
-    """``angle_deg`` in [-180, 180); unchanged (bit for bit) when it already is."""
-    if -180.0 <= angle_deg < 180.0:
-        return angle_deg
-    return (angle_deg + 180.0) % 360.0 - 180.0
 
 
 def _heading(value: float | None, locks: bool) -> float | None:
@@ -126,7 +120,7 @@ class SetpointEncoder(ABC):
         sent = AngleCommand(pitch_deg=pitch_deg, yaw_deg=yaw_deg, heading_deg=heading)
         if heading is None:
             return self._angle_message(builder, pitch_deg, yaw_deg, _SETPOINT_FLAGS), Sent(sent, self.msg_id)
-        earth_yaw_deg = _wrap180(yaw_deg + heading)
+        earth_yaw_deg = wrap_deg(yaw_deg + heading)
         return self._angle_message(builder, pitch_deg, earth_yaw_deg, _EARTH_SETPOINT_FLAGS), Sent(sent, self.msg_id)
 
     @abstractmethod

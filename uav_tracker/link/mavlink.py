@@ -62,6 +62,7 @@ from dataclasses import dataclass, replace
 from typing import Any
 
 from uav_tracker.errors import ConfigError, GimbalRefusedError, LinkError
+from uav_tracker.geometry.angles import wrap_deg
 from uav_tracker.geometry.rotations import euler_deg_from_quaternion
 from uav_tracker.link import wire
 from uav_tracker.link.base import GimbalLink, LinkState
@@ -76,6 +77,7 @@ from uav_tracker.link.discovery import (
     setpoints_need_control,
 )
 from uav_tracker.link.encoders import MountControlEncoder, SetpointEncoder, SetpointTarget
+from uav_tracker.link.heartbeat import HeartbeatWatch
 from uav_tracker.recording import Level, NullRecorder, Recorder, records_nothing
 from uav_tracker.types import AngleLimits, Command, GimbalAttitude, Sent
 
@@ -89,13 +91,6 @@ GIMBAL_COMPIDS = frozenset({154, 171, 172, 173, 174, 175})
 """MAV_COMP_ID_GIMBAL, GIMBAL2..6: where a MAVLink gimbal device sends its 285 from."""
 HEADING_MAX_AGE_MS = 200
 """An ATTITUDE at most this far (autopilot clock) from a 285 gives the heading at the 285's instant."""
-
-
-def _wrap180(angle_deg: float) -> float:
-    """``angle_deg`` in [-180, 180); unchanged (bit for bit) when it already is."""
-    if -180.0 <= angle_deg < 180.0:
-        return angle_deg
-    return (angle_deg + 180.0) % 360.0 - 180.0
 
 
 def yaw_is_earth_frame(flags: int) -> bool:
@@ -156,7 +151,7 @@ class MavlinkGimbalLink(GimbalLink):
         # guarded by _cond
         self._state = LinkState.DISCONNECTED
         self._attitude: GimbalAttitude | None = None
-        self._last_hb_ns: int | None = None
+        self._heartbeats = HeartbeatWatch(config.heartbeat_timeout_s)  # the autopilot's: LOST when silent
         self._autopilot_id: tuple[int, int] | None = None  # (sysid, compid)
         self._autopilot_type: int | None = None
         self._msg_count: dict[int, int] = {}
@@ -599,12 +594,12 @@ class MavlinkGimbalLink(GimbalLink):
                     self._autopilot_id = src
                     self._autopilot_type = int(msg.autopilot)
                     self._autopilot_signed = wire.frame_is_signed(msg)
-                    self._last_hb_ns = time.monotonic_ns()
+                    self._heartbeats.beat()
                     self._cond.notify_all()
                 return
             if src != self._autopilot_id:
                 return
-            self._last_hb_ns = time.monotonic_ns()
+            self._heartbeats.beat()
             if self._state is LinkState.LOST:
                 self._request_recovery_locked("info", f"autopilot HEARTBEAT back on {self.config.url}")
             self._cond.notify_all()
@@ -636,7 +631,7 @@ class MavlinkGimbalLink(GimbalLink):
             heading = self._heading_at(boot_ms, msg, flags)
             if yaw_is_earth_frame(flags):
                 if heading is not None:
-                    yaw = _wrap180(yaw - heading)
+                    yaw = wrap_deg(yaw - heading)
                 elif not self._warned_earth_frame:
                     self._warned_earth_frame = True
                     self._event(
@@ -663,14 +658,14 @@ class MavlinkGimbalLink(GimbalLink):
             t_ms, yaw, rate = vehicle
             dt_ms = boot_ms - t_ms
             if dt_ms == 0 or rate == 0.0:
-                return _wrap180(yaw)
+                return wrap_deg(yaw)
             if abs(dt_ms) <= HEADING_MAX_AGE_MS:
-                return _wrap180(yaw + rate * dt_ms / 1000.0)
-            return _wrap180(yaw)
+                return wrap_deg(yaw + rate * dt_ms / 1000.0)
+            return wrap_deg(yaw)
         delta = float(getattr(status, "delta_yaw", math.nan))
         framed = flags & (wire.GIMBAL_DEVICE_FLAGS_YAW_IN_VEHICLE_FRAME | wire.GIMBAL_DEVICE_FLAGS_YAW_IN_EARTH_FRAME)
         if framed and math.isfinite(delta):  # delta_yaw counts only with a frame flag (common.xml)
-            return _wrap180(math.degrees(delta))
+            return wrap_deg(math.degrees(delta))
         return None
 
     def _on_ack(self, msg: Any) -> None:
@@ -771,21 +766,20 @@ class MavlinkGimbalLink(GimbalLink):
                 next_hb = max(next_hb + cfg.heartbeat_interval_s, now)
             deadline = next_hb
             with self._cond:
-                last = self._last_hb_ns
+                hb = self._heartbeats.check()
                 state = self._state
-                if last is not None and state in (LinkState.READY, LinkState.NO_CONTROL, LinkState.IDLE):
-                    age_s = (time.monotonic_ns() - last) / 1e9
-                    if age_s > cfg.heartbeat_timeout_s:
+                if hb is not None and state in (LinkState.READY, LinkState.NO_CONTROL, LinkState.IDLE):
+                    if hb.lost:
                         self.stats.links_lost += 1
                         self._recovery_pending = False
                         self._reclaim_due = None  # the heartbeat's return re-takes control
                         self._set_state_locked(
                             LinkState.LOST,
                             "warning",
-                            f"no autopilot HEARTBEAT for {age_s:.1f} s on {cfg.url}: commanding stopped",
+                            f"no autopilot HEARTBEAT for {hb.silence_s:.1f} s on {cfg.url}: commanding stopped",
                         )
                     else:
-                        deadline = min(deadline, now + cfg.heartbeat_timeout_s - age_s + 0.01)
+                        deadline = min(deadline, now + hb.remaining_s + 0.01)
                 recovery, self._recovery_pending = self._recovery_pending, False
                 why = self._recovery_why
                 reclaim = False

@@ -46,22 +46,27 @@ def open_recorder(
     flush_interval_s: float = 1.0,
     rotate_size_bytes: int | None = None,
     rotate_duration_s: float | None = None,
+    max_total_bytes: int | None = None,
     live_port: int | None = None,
+    log_dir: str | Path = DEFAULT_LOG_DIR,
 ) -> McapRecorder:
-    """Start recording to ``path`` (None: ``logs/<timestamp>.mcap``). Close it with ``close()``.
+    """Start recording to ``path`` (None: ``<log_dir>/<timestamp>.mcap``). Close it with ``close()``.
+
+    ``rotate_size_bytes`` / ``max_total_bytes``: rotation and the folder's cap (:class:`RecorderConfig`).
 
     ``live_port`` also serves the channels live over Foxglove's WebSocket protocol (127.0.0.1).
     Invalid settings raise ConfigError; I/O problems never raise (the recorder logs one error
     and records nothing, see :attr:`McapRecorder.failed`).
     """
     config = RecorderConfig(
-        path=Path(path) if path is not None else default_log_path(),
+        path=Path(path) if path is not None else default_log_path(log_dir),
         jpeg_quality=jpeg_quality,
         every_nth_frame=every_nth_frame,
         chunk_size_bytes=chunk_size_bytes,
         flush_interval_s=flush_interval_s,
         rotate_size_bytes=rotate_size_bytes,
         rotate_duration_s=rotate_duration_s,
+        max_total_bytes=max_total_bytes,
         live_port=live_port,
     )
     return McapRecorder(config)

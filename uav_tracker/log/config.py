@@ -22,6 +22,11 @@ class RecorderConfig:
     flush_interval_s: float = 1.0
     rotate_size_bytes: int | None = None
     rotate_duration_s: float | None = None
+    max_total_bytes: int | None = None
+    """Cap on the recordings in the log's folder together (None: no cap), kept at every new file (the first
+    and each rotation): the oldest recordings there -- files named like :func:`~uav_tracker.log.default_log_path`'s
+    and this recording's own earlier files -- are deleted until the new file fits (:mod:`uav_tracker.log.rotation`).
+    Needs ``rotate_size_bytes``; the newest data is always kept, as autopilots do with their logs."""
     compression: Compression = "lz4"
     """``lz4`` (default: the ``mcap`` reader decompresses it with the installed ``lz4``), ``zstd``
     (needs ``zstandard`` to read back in Python), or ``none``."""
@@ -47,6 +52,13 @@ class RecorderConfig:
             raise ConfigError(f"rotate_size_bytes={self.rotate_size_bytes} must be >= 65536 or None")
         if self.rotate_duration_s is not None and self.rotate_duration_s < 1.0:
             raise ConfigError(f"rotate_duration_s={self.rotate_duration_s} must be >= 1 s or None")
+        if self.max_total_bytes is not None and (
+            self.rotate_size_bytes is None or self.max_total_bytes < 2 * self.rotate_size_bytes
+        ):
+            raise ConfigError(
+                f"max_total_bytes={self.max_total_bytes} needs rotate_size_bytes and at least twice it "
+                f"(rotate_size_bytes={self.rotate_size_bytes}): the open file and one closed one must fit"
+            )
         if self.compression not in ("lz4", "zstd", "none"):
             raise ConfigError(f"compression={self.compression!r} must be lz4, zstd or none")
         if self.live_port is not None and not 0 <= self.live_port <= 65535:

@@ -5,6 +5,11 @@ With ``rotate_size_bytes`` / ``rotate_duration_s`` the recording continues in ``
 overshoots by at most one flush interval); each file is complete on its own: the recorder writes
 ``/run/info`` and the camera calibration into every new one.
 
+With ``max_total_bytes`` as well, the folder is capped: before each new file opens, the oldest recordings
+in the folder (by modification time) are deleted until what is left plus one full file fits. Only
+recordings are candidates -- files named like ``default_log_path``'s (``20261213-045501.mcap``, ``-1``,
+``_001``...) and this recording's own earlier files -- never other files, nor the file being written.
+
 Every file is written through a :class:`~uav_tracker.log.guarded_file.GuardedFile` (unbuffered,
 never raises); the writer is ``foxglove.open_mcap`` with seeking disabled, so a chunk reaches the
 disk in one go once complete and nothing half-done is ever on disk.
@@ -13,6 +18,7 @@ disk in one go once complete and nothing half-done is ever on disk.
 from __future__ import annotations
 
 import logging
+import re
 import struct
 import time
 from collections.abc import Mapping
@@ -34,6 +40,47 @@ def mcap_tail() -> bytes:
     data_end = struct.pack("<BQI", 0x0F, 4, 0)
     footer = struct.pack("<BQQQI", 0x02, 20, 0, 0, 0)
     return data_end + footer + MCAP_MAGIC
+
+
+AUTO_NAMED = re.compile(r"^\d{8}-\d{6}(-\d+)?(_\d{3})?\.mcap$")
+"""A recording named by ``default_log_path`` (or a rotated file of one)."""
+
+
+def prune_recordings(folder: Path, keep_bytes: int, own_stem: str | None = None) -> list[Path]:
+    """Delete the oldest recordings in ``folder`` until they total at most ``keep_bytes``; the deleted files.
+
+    Candidates: auto-named recordings (:data:`AUTO_NAMED`) and files of the recording ``own_stem``
+    (``own_stem.mcap``, ``own_stem_NNN.mcap``). A file that cannot be deleted is logged and skipped.
+    """
+    own = re.compile(rf"^{re.escape(own_stem)}(_\d{{3}})?\.mcap$") if own_stem is not None else None
+    found = []
+    try:
+        entries = list(folder.iterdir())
+    except OSError as e:
+        logger.warning("flight log cap: cannot list %s: %s", folder, e)
+        return []
+    for path in entries:
+        if not (AUTO_NAMED.match(path.name) or (own is not None and own.match(path.name))):
+            continue
+        try:
+            st = path.stat()
+        except OSError:
+            continue
+        found.append((st.st_mtime_ns, path.name, st.st_size, path))
+    found.sort()
+    total = sum(size for _, _, size, _ in found)
+    deleted = []
+    for _, _, size, path in found:
+        if total <= keep_bytes:
+            break
+        try:
+            path.unlink()
+        except OSError as e:
+            logger.warning("flight log cap: cannot delete %s: %s", path, e)
+            continue
+        total -= size
+        deleted.append(path)
+    return deleted
 
 
 def rotated_path(path: Path, index: int) -> Path:
@@ -88,6 +135,7 @@ class McapFiles:
             profile="",
         )
         path = self.next_path
+        self._keep_under_cap()
         file = GuardedFile(path)
         try:
             self._writer = open_mcap(file, context=self._ctx, writer_options=options)
@@ -97,6 +145,17 @@ class McapFiles:
         self._file = file
         self.files.append(str(path))
         self._opened_s = time.monotonic()
+
+    def _keep_under_cap(self) -> None:
+        """``max_total_bytes``: make room for one more full file by deleting the folder's oldest recordings."""
+        cfg = self.config
+        if cfg.max_total_bytes is None or cfg.rotate_size_bytes is None:
+            return
+        deleted = prune_recordings(cfg.path.parent, cfg.max_total_bytes - cfg.rotate_size_bytes, cfg.path.stem)
+        if deleted:
+            logger.warning("flight logs at the %.1f MB cap of %s: deleted the oldest %d: %s",
+                           cfg.max_total_bytes / (1 << 20), cfg.path.parent, len(deleted),
+                           ", ".join(p.name for p in deleted))
 
     def write_error(self) -> str | None:
         """The first write error of the open file, as a one-line message; None while all is well."""

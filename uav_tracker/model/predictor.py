@@ -16,18 +16,19 @@ from typing import Any
 
 import numpy as np
 
-import uav_tracker
 from uav_tracker.errors import ConfigError, FrameError, ModelError
 from uav_tracker.model.preprocess import INPUT_SIZE, preprocess
+from uav_tracker.resources import models_dir, packaged_models_dir
 from uav_tracker.types import Displacement
 
 log = logging.getLogger(__name__)
 
-MODELS_DIR = Path(uav_tracker.__file__).resolve().parents[1] / "models"
+MODELS_DIR = models_dir()
+"""The shipped models: the installed package's data, or the checkout's ``models/`` (:mod:`uav_tracker.resources`)."""
 DEFAULT_MODEL_PATH = MODELS_DIR / "c3net.onnx"
 """The shipped network (ONNX)."""
 DEFAULT_TORCH_MODEL_PATH = MODELS_DIR / "c3net.pt"
-"""The shipped network's torch weights + config."""
+"""The shipped network's torch weights + config (a source checkout only: the wheel carries the ONNX model)."""
 
 
 def file_hash(path: Path) -> str:
@@ -206,5 +207,8 @@ def load_predictor(path: str | Path | None = None, backend: str = "onnx", thread
     if backend == "onnx":
         return OnnxPredictor(DEFAULT_MODEL_PATH if path is None else path, threads=threads)
     if backend == "torch":
+        if path is None and packaged_models_dir() is not None:  # an installed package: no checkpoint in it
+            raise ConfigError("the torch backend's checkpoint models/c3net.pt ships only in a source checkout "
+                              "(the installed package carries the ONNX model): give --model FILE.pt")
         return TorchPredictor(DEFAULT_TORCH_MODEL_PATH if path is None else path, threads=threads)
     raise ConfigError(f"backend must be 'onnx' or 'torch', got {backend!r}")

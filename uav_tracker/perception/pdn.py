@@ -19,12 +19,13 @@ from uav_tracker.errors import ConfigError, ModelError
 from uav_tracker.model.predictor import open_onnx_session
 from uav_tracker.model.preprocess import INPUT_SIZE, preprocess
 from uav_tracker.perception.detection import Detections, Detector, check_image, select
+from uav_tracker.resources import shipped_model
 
 STRIDE = 8
 OUTPUTS = ("peaks", "size", "offset")
 
-DEFAULT_PDN_PATH = Path(__file__).resolve().parents[2] / "models" / "pdn.onnx"
-"""The shipped PDN (ONNX)."""
+DEFAULT_PDN_PATH = shipped_model("pdn.onnx")
+"""The shipped PDN (ONNX): the installed package's data, or a checkout's ``models/`` (:mod:`uav_tracker.resources`)."""
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -32,6 +32,7 @@ import numpy as np
 from uav_tracker.controller import Controller, ControllerConfig, validate_frame
 from uav_tracker.errors import ConfigError, FrameError
 from uav_tracker.geometry import angles_to_displacement, displacement_to_angles_deg
+from uav_tracker.geometry.angles import angle_diff_deg
 from uav_tracker.link.base import GimbalLink
 from uav_tracker.recording import Level, Recorder, StepOutcome, StepRecord
 from uav_tracker.sources.base import FrameSource
@@ -202,8 +203,9 @@ class TrackingController(Controller):
         return record
 
     def _settled(self, att: GimbalAttitude, target: AngleCommand) -> bool:
+        """Both axes within the tolerance; yaw the short way round (-179.8 is 0.5 from +179.7, not 359.5)."""
         tol = self.slew_config.settle_tol_deg
-        return abs(att.pitch_deg - target.pitch_deg) <= tol and abs(att.yaw_deg - target.yaw_deg) <= tol
+        return abs(att.pitch_deg - target.pitch_deg) <= tol and abs(angle_diff_deg(att.yaw_deg, target.yaw_deg)) <= tol
 
     def _end_slew(self, level: Level, message: str) -> None:
         self._slew = None

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from uav_tracker.errors import ConfigError
+from uav_tracker.geometry.angles import wrap_360, wrap_deg
 
 MIN_ALTITUDE_M = 10.0
 MAX_ALTITUDE_M = 50.0
@@ -114,7 +115,7 @@ class Orbit:
             east_m=self.centre_east_m + self.radius_m * math.sin(b),
             north_m=self.centre_north_m + self.radius_m * math.cos(b),
             altitude_m=self.altitude_m,
-            yaw_deg=(bearing + 180.0) % 360.0,
+            yaw_deg=wrap_360(bearing + 180.0),
         )
 
 
@@ -141,12 +142,8 @@ class Transit:
             east_m=self.east_m + d * math.sin(tr),
             north_m=self.north_m + d * math.cos(tr),
             altitude_m=self.altitude_m,
-            yaw_deg=self.track_deg % 360.0,
+            yaw_deg=wrap_360(self.track_deg),
         )
-
-
-def _wrap180(deg: float) -> float:
-    return (deg + 180.0) % 360.0 - 180.0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -184,9 +181,9 @@ class Programme:
     @staticmethod
     def _yaw(path: VehiclePath, t_s: float, start: tuple[float, float, float, float]) -> float:
         own = path.pose(t_s).yaw_deg
-        gap = _wrap180(own - start[3])
+        gap = wrap_deg(own - start[3])
         turned = min(abs(gap), TURN_RATE_DEG_S * t_s)
-        return (start[3] + math.copysign(turned, gap)) % 360.0
+        return wrap_360(start[3] + math.copysign(turned, gap))
 
     def pose(self, t_s: float) -> VehiclePose:
         starts: tuple[tuple[float, float, float, float], ...] = self._starts  # type: ignore[attr-defined]

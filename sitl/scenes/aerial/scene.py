@@ -32,6 +32,7 @@ from sitl.scenes.aerial.people import Crowd, PeopleFrame, load_tracks, make_walk
 from sitl.scenes.aerial.projection import CameraPose, Intrinsics, Projector
 from sitl.scenes.aerial.render import AerialRenderer, ProjectedPeople, project_people
 from sitl.view import CameraView
+from uav_tracker.geometry.angles import wrap_360
 from uav_tracker.geometry.boxes import Box, Target
 from uav_tracker.geometry.camera import CameraConfig
 from uav_tracker.geometry.image import FieldOfView
@@ -61,7 +62,7 @@ def default_path(cfg: AerialConfig) -> VehiclePath:
     third = cfg.frames / cfg.fps / 3.0
     end_bearing = 180.0 + math.degrees(ORBIT_SPEED_M_S * third / radius)
     # the orbit ends nose to the centre: the transit goes on that way, over the plaza
-    transit = Transit(altitude_m=alt, track_deg=(end_bearing + 180.0) % 360.0, speed_m_s=TRANSIT_SPEED_M_S)
+    transit = Transit(altitude_m=alt, track_deg=wrap_360(end_bearing + 180.0), speed_m_s=TRANSIT_SPEED_M_S)
     return Programme(segments=((third, hover), (third, orbit), (third, transit)))
 
 
@@ -132,7 +133,7 @@ class AerialScene(Scene):
             east_m=v.east_m,
             north_m=v.north_m,
             altitude_m=v.altitude_m,
-            heading_deg=(v.yaw_deg + yaw_deg) % 360.0,
+            heading_deg=wrap_360(v.yaw_deg + yaw_deg),
             pitch_deg=pitch_deg,
         )
 
