@@ -154,9 +154,10 @@ def test_a_candidate_reruns_only_its_own_jobs(tmp_path: Path) -> None:
     cache = ResultCache(tmp_path / "cache")
 
     def settings(methods: tuple[str, ...]) -> EvalSettings:
+        named = (("cand", str(candidate)),) if "c3net:cand" in methods else ()  # naming a model moves no other key
         return EvalSettings(methods=methods, scenes=(scene,), out=tmp_path / "out", gimbals=("ideal",), frames=8,
                             tables=(2, 3), jobs=1, suite="test", windows_per_frame=1, still_stride=30,
-                            method_settings=MethodSettings(models=(("cand", str(candidate)),)), figures=False)
+                            method_settings=MethodSettings(models=named), figures=False)
 
     first = run_suite(settings(("c3net", "static")), (scene,), [], cache, progress=False, frozen=frozen)
     assert (first["jobs_run"], first["jobs_from_cache"]) == (4, 0)

@@ -73,9 +73,13 @@ def _model_files(job: Any) -> list[str]:
 
 def job_key(job: Any, scene_fingerprint: dict[str, Any] | None) -> str:
     """The cache key of ``job`` (a :class:`StillJob` or :class:`ClosedLoopJob`)."""
+    fields = dataclasses.asdict(job)
+    # which C3Net files the run names does not matter to a job, only the bytes of the one it loads (below):
+    # a candidate added to the run must not move the shipped model's or a baseline's key
+    fields["settings"] = {k: v for k, v in fields["settings"].items() if k not in ("model", "models")}
     body = {
         "job": type(job).__name__,
-        "fields": dataclasses.asdict(job),
+        "fields": fields,
         "models": {f: file_digest(f) for f in _model_files(job)},
         "scene": scene_fingerprint,
         "code": code_hash(),

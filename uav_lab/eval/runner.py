@@ -15,6 +15,7 @@ import multiprocessing
 import os
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -34,10 +35,10 @@ Job = StillJob | ClosedLoopJob
 
 
 def run_job(job: Job) -> dict[str, Any]:
-    """Run one Table 2 or Table 3 job (in whatever process calls it); ``_label`` names the job in the result."""
-    out = run_still(job) if isinstance(job, StillJob) else run_closed_loop(job)
-    out["_label"] = job.label
-    return out
+    """Run one Table 2 or Table 3 job (in whatever process calls it)."""
+    if isinstance(job, StillJob):
+        return run_still(job)
+    return run_closed_loop(job)
 
 
 def _init_worker(cv_threads: int) -> None:
@@ -71,8 +72,13 @@ def _bar(total: int, desc: str, enabled: bool) -> Any:
     return tqdm(total=total, desc=desc, unit="job", file=sys.stderr, dynamic_ncols=True)
 
 
-def run_jobs(jobs: list[Job], n_jobs: int, *, progress: bool = True) -> tuple[list[dict[str, Any]], list[str]]:
-    """Run ``jobs`` (in-process when ``n_jobs`` is 1); return the results and one line per failed job."""
+def run_jobs(jobs: list[Job], n_jobs: int, *, progress: bool = True,
+             on_result: Callable[[Job, dict[str, Any]], None] | None = None) -> tuple[list[dict[str, Any]], list[str]]:
+    """Run ``jobs`` (in-process when ``n_jobs`` is 1); return the results and one line per failed job.
+
+    ``on_result(job, result)`` is called as each job finishes (the suite caches it then, so a run that is
+    stopped keeps what it measured).
+    """
     results: list[dict[str, Any]] = []
     errors: list[str] = []
     bar = _bar(len(jobs), "eval", progress)
@@ -83,6 +89,8 @@ def run_jobs(jobs: list[Job], n_jobs: int, *, progress: bool = True) -> tuple[li
                     bar.set_postfix_str(job.label)
                 try:
                     results.append(run_job(job))
+                    if on_result is not None:
+                        on_result(job, results[-1])
                 except Exception as e:  # a failed cell is reported, the others go on
                     log.exception("%s failed", job.label)
                     errors.append(f"{job.label}: {type(e).__name__}: {e}")
@@ -98,6 +106,8 @@ def run_jobs(jobs: list[Job], n_jobs: int, *, progress: bool = True) -> tuple[li
                 job = futures[fut]
                 try:
                     results.append(fut.result())
+                    if on_result is not None:
+                        on_result(job, results[-1])
                 except Exception as e:
                     log.error("%s failed: %s: %s", job.label, type(e).__name__, e)
                     errors.append(f"{job.label}: {type(e).__name__}: {e}")
@@ -149,6 +159,20 @@ def run_computing(settings: EvalSettings, frames_path: Path, *, progress: bool =
     return rows, errors
 
 
+def measure_table4(settings: EvalSettings, *, progress: bool = True) -> tuple[list[dict], list[str]]:
+    """Table 4 on the identical frames (:func:`computing_frames`), with the load average before and after."""
+    frames_path = settings.out / "_computing_frames.npy"
+    try:
+        computing_frames(settings, frames_path)
+        load_before = os.getloadavg()[0]
+        comp, errors = run_computing(settings, frames_path, progress=progress)
+        for r in comp:  # timings on a shared machine: say how busy it was
+            r["load_avg_1min"] = [load_before, os.getloadavg()[0]]
+    finally:
+        frames_path.unlink(missing_ok=True)
+    return comp, errors
+
+
 def run_eval(settings: EvalSettings, *, progress: bool = True, argv: list[str] | None = None) -> dict[str, Any]:
     """Run every table of ``settings``; write ``report.md``, ``report.json`` and the figures; return the report."""
     from uav_lab.eval.report import build_report, write_report
@@ -159,22 +183,12 @@ def run_eval(settings: EvalSettings, *, progress: bool = True, argv: list[str] |
     method_info = {m: steering_factory(m, settings.method_settings)(None).run_info() for m in settings.methods}
     jobs = build_jobs(settings)
     results, errors = run_jobs(jobs, settings.jobs, progress=progress)
-    for r in results:
-        r.pop("_label", None)
     still = [r for r in results if "mean_x" in r]
     loop = [r for r in results if "avg_targets_in_fov" in r]
     comp: list[dict] = []
     if 4 in settings.tables:
-        frames_path = settings.out / "_computing_frames.npy"
-        try:
-            computing_frames(settings, frames_path)
-            load_before = os.getloadavg()[0]
-            comp, comp_errors = run_computing(settings, frames_path, progress=progress)
-            for r in comp:  # timings on a shared machine: say how busy it was
-                r["load_avg_1min"] = [load_before, os.getloadavg()[0]]
-            errors += comp_errors
-        finally:
-            frames_path.unlink(missing_ok=True)
+        comp, comp_errors = measure_table4(settings, progress=progress)
+        errors += comp_errors
     report = build_report(settings, method_info, still, loop, comp, errors, time.perf_counter() - t0, argv)
     write_report(report, settings.out, figures=settings.figures)
     return report

@@ -1,4 +1,4 @@
-"""The suite's report: ``suite.json`` (every number) and ``suite.md`` (the tables and the verdicts).
+"""The suite's report: ``suite.json`` (every number but the per-frame traces) and ``suite.md`` (tables, verdicts).
 
 Tables: closed loop per scene and gimbal (multi-target scenes: targets in FoV / monitoring % /
 centroid distance px; single-target UAV123 clips: the labelled person in view % / distance px),
@@ -196,7 +196,6 @@ def build_suite_report(settings: EvalSettings, scenes: tuple[SceneRef, ...], mis
         "missing": missing,
         "method_info": method_info,
         "closed_loop": [{k: v for k, v in r.items() if k != "series"} for r in loop.values()],
-        "series": {f"{k[0]}|{k[1]}|{k[2]}": r.get("series") for k, r in loop.items()},
         "still": list(still.values()),
         "computing": comp,
         "targets": {m: target_checks(m, scenes, settings.gimbals, loop, still, by_comp) for m in c3},

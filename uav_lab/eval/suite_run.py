@@ -11,7 +11,6 @@ time in a fresh process.
 from __future__ import annotations
 
 import logging
-import os
 import time
 from pathlib import Path
 from typing import Any
@@ -20,7 +19,7 @@ from uav_lab.eval.cache import ResultCache, job_key
 from uav_lab.eval.closed_loop import ClosedLoopJob
 from uav_lab.eval.config import EvalSettings, SceneRef
 from uav_lab.eval.methods import base_method, steering_factory
-from uav_lab.eval.runner import build_jobs, computing_frames, run_computing, run_jobs
+from uav_lab.eval.runner import build_jobs, measure_table4, run_jobs
 from uav_lab.eval.still import StillJob
 from uav_lab.eval.suite import FINGERPRINTS, check_frozen
 
@@ -90,29 +89,20 @@ def run_suite(settings: EvalSettings, scenes: tuple[SceneRef, ...], missing: lis
             todo.append(job)
             keys[id(job)] = key
     log.info("suite: %d jobs, %d from the cache, %d to run", len(jobs), len(cached), len(todo))
-    results, errors = run_jobs(todo, settings.jobs, progress=progress)
-    by_label = {job.label: job for job in todo}
-    for r in results:
-        label = r.pop("_label", None)
-        job = by_label.get(label) if label else None
-        if job is not None:
-            cache.put(keys[id(job)], r)
+
+    def keep(job: StillJob | ClosedLoopJob, result: dict[str, Any]) -> None:
+        cache.put(keys[id(job)], result)
+
+    results, errors = run_jobs(todo, settings.jobs, progress=progress, on_result=keep)
     comp: list[dict] = []
     if 4 in settings.tables:
-        frames_path = settings.out / "_computing_frames.npy"
-        try:
-            computing_frames(settings, frames_path)
-            load_before = os.getloadavg()[0]
-            comp, comp_errors = run_computing(settings, frames_path, progress=progress)
-            for row in comp:
-                row["load_avg_1min"] = [load_before, os.getloadavg()[0]]
-                if base_method(row["method"]) == "c3net":
-                    from uav_tracker.model.predictor import DEFAULT_MODEL_PATH
+        from uav_tracker.model.predictor import DEFAULT_MODEL_PATH
 
-                    row["macs"] = onnx_macs(settings.method_settings.c3net_model(row["method"]) or DEFAULT_MODEL_PATH)
-            errors += comp_errors
-        finally:
-            frames_path.unlink(missing_ok=True)
+        comp, comp_errors = measure_table4(settings, progress=progress)
+        for row in comp:
+            if base_method(row["method"]) == "c3net":
+                row["macs"] = onnx_macs(settings.method_settings.c3net_model(row["method"]) or DEFAULT_MODEL_PATH)
+        errors += comp_errors
     report = build_suite_report(settings, scenes, missing, method_info, [*cached, *results], comp, errors,
                                 time.perf_counter() - t0, argv, cache_hits=len(cached), ran=len(todo))
     write_suite_report(report, settings.out)
