@@ -8,13 +8,12 @@ checking that the view holds while the vehicle turns.
 
 from __future__ import annotations
 
-import numpy as np
-
-from sitl.scene import Box, Scene, Target
+from sitl.scene import Scene
+from sitl.scenes.wrapped import WrappedScene
 from uav_tracker.errors import ConfigError
 
 
-class HeldScene(Scene):
+class HeldScene(WrappedScene):
     """Frame ``index`` of ``inner``, ``frames`` times (default: as many as ``inner`` has)."""
 
     def __init__(self, inner: Scene, index: int, frames: int | None = None) -> None:
@@ -23,38 +22,11 @@ class HeldScene(Scene):
         n = inner.frame_count if frames is None else frames
         if n < 1:
             raise ConfigError(f"{inner.name}: a held scene needs >= 1 frames, got {n}")
-        self.inner = inner
+        super().__init__(inner, n, f"{inner.name}@{index}")
         self.index = index
-        self._n = n
-        self.name = f"{inner.name}@{index}"
-        self.annotation = inner.annotation
 
-    @property
-    def frame_count(self) -> int:
-        return self._n
-
-    @property
-    def fps(self) -> float:
-        return self.inner.fps
-
-    @property
-    def frame_size(self) -> tuple[int, int]:
-        return self.inner.frame_size
-
-    def frame(self, index: int) -> np.ndarray:
-        self._check_index(index)
-        return self.inner.frame(self.index)
-
-    def frame_region(self, index: int, window: Box) -> np.ndarray:
-        self._check_index(index)
-        return self.inner.frame_region(self.index, window)
-
-    def targets(self, index: int) -> tuple[Target, ...]:
-        self._check_index(index)
-        return self.inner.targets(self.index)
-
-    def close(self) -> None:
-        self.inner.close()
+    def inner_index(self, index: int) -> int:
+        return self.index
 
 
 __all__ = ["HeldScene"]
