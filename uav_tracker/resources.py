@@ -26,6 +26,8 @@ MODELS_PACKAGE = "uav_tracker._models"
 """The package the build maps ``models/`` to."""
 SHIPPED_MODELS = ("c3net.onnx", "pdn.onnx")
 """What the wheel carries (``package-data``)."""
+_SOURCE_ROOT = Path(uav_tracker.__file__).resolve().parents[1]
+"""The folder above the package: a checkout's root, or ``site-packages`` when installed."""
 
 
 def checkout_root() -> Path | None:
@@ -33,7 +35,7 @@ def checkout_root() -> Path | None:
 
     None for an installed package (wheel, ``pip install .``): nothing beside ``site-packages`` belongs to it.
     """
-    root = Path(uav_tracker.__file__).resolve().parents[1]
+    root = _SOURCE_ROOT
     return root if (root / "pyproject.toml").is_file() and (root / "models").is_dir() else None
 
 
@@ -54,7 +56,7 @@ def models_dir() -> Path:
     packaged = packaged_models_dir()
     if packaged is not None:
         return packaged
-    return Path(uav_tracker.__file__).resolve().parents[1] / "models"
+    return _SOURCE_ROOT / "models"
 
 
 def shipped_model(name: str) -> Path:

@@ -32,6 +32,8 @@ class SceneSpec:
     ``annotation``: ``auto`` (the loader's: ``single`` for OTB/UAV123 box files and for MOT folders that
     keep one beside gt.txt, :data:`sitl.scenes.otb.SINGLE_TARGET_MARKERS`; ``multi`` otherwise), or
     ``multi`` / ``single`` to declare it. ``fps`` overrides the frame rate of image-folder scenes.
+    ``synthetic``: :class:`~sitl.scenes.synth.config.SyntheticConfig` overrides for the generated scenes, e.g.
+    ``(("mean_people", 30.0),)`` for a crowded plaza (an unknown name is a ConfigError).
     ``still_frame``: show that frame of the scene over and over (:class:`~sitl.scenes.held.HeldScene`:
     the people stand still), ``frames`` times if given, else as many times as the scene has frames.
     """
@@ -44,8 +46,20 @@ class SceneSpec:
     annotation: str = "auto"
     fps: float | None = None
     still_frame: int | None = None
+    synthetic: tuple[tuple[str, float], ...] = ()
 
     def __post_init__(self) -> None:
+        if self.synthetic:
+            from dataclasses import fields
+
+            from sitl.scenes.synthetic import SyntheticConfig
+
+            known = {f.name for f in fields(SyntheticConfig)} - {"seed", "frames", "scenario"}
+            if self.source not in ("synthetic", STRANDING):
+                raise ConfigError(f"generator settings apply to 'synthetic' and '{STRANDING}', not {self.source!r}")
+            for name, _ in self.synthetic:
+                if name not in known:
+                    raise ConfigError(f"unknown generator setting {name!r}; known: {', '.join(sorted(known))}")
         if self.still_frame is not None and self.still_frame < 0:
             raise ConfigError(f"still_frame must be a frame index >= 0, got {self.still_frame}")
         if self.annotation not in ANNOTATION_CHOICES:
@@ -82,14 +96,15 @@ def _open(spec: SceneSpec) -> tuple[Scene, str]:
         frames = spec.frames or SyntheticConfig().frames
         if spec.still_frame is not None:  # the held frame must exist; the held scene has the length
             frames = max(frames, spec.still_frame + 1) if spec.frames is None else spec.still_frame + 1
-        cfg = SyntheticConfig(seed=spec.seed, frames=frames)
+        cfg = SyntheticConfig(seed=spec.seed, frames=frames, **dict(spec.synthetic))
         return SyntheticScene(cfg), "multi"
     if spec.source == STRANDING:
         from sitl.scenes.synth.stranding import STRANDING_FRAMES
         from sitl.scenes.synthetic import SyntheticConfig, SyntheticScene
 
         return SyntheticScene(
-            SyntheticConfig(seed=spec.seed, frames=spec.frames or STRANDING_FRAMES, scenario="stranding")
+            SyntheticConfig(seed=spec.seed, frames=spec.frames or STRANDING_FRAMES, scenario="stranding",
+                            **dict(spec.synthetic))
         ), "multi"
     from sitl.scenes.aerial.spec import is_aerial
 

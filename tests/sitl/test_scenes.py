@@ -234,3 +234,18 @@ def test_pets_s2l2_counts_via_mot_and_xml(pets_s2l2_dir: Path) -> None:
 def test_tud_stadtmitte_counts(tud_dir: Path) -> None:
     tud = MotScene(tud_dir)
     assert (tud.frame_count, tud.box_count(), tud.frame_size) == (179, 1156, (640, 480))
+
+
+def test_generator_settings_reach_the_plaza_and_bad_ones_are_named() -> None:
+    from uav_tracker.errors import ConfigError
+
+    def people(spec: SceneSpec) -> float:
+        with open_scene(spec) as scene:
+            return sum(len(scene.targets(k)) for k in range(0, 60, 6)) / 10
+
+    crowded = SceneSpec(source="synthetic", seed=902, frames=60, synthetic=(("mean_people", 30.0),))
+    assert people(crowded) > 1.5 * people(SceneSpec(source="synthetic", seed=902, frames=60))
+    with pytest.raises(ConfigError, match="unknown generator setting 'mean_peple'"):
+        SceneSpec(source="synthetic", synthetic=(("mean_peple", 3.0),))
+    with pytest.raises(ConfigError, match="apply to 'synthetic'"):
+        SceneSpec(source="clip.mp4", synthetic=(("mean_people", 3.0),))

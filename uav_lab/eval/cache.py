@@ -55,19 +55,18 @@ def _digest(path: str, size: int, mtime_ns: int) -> str:
 
 
 def _model_files(job: Any) -> list[str]:
+    """The model files ``job``'s method loads, as the method itself resolves them."""
     from uav_lab.eval.methods import base_method
     from uav_tracker.model.predictor import DEFAULT_MODEL_PATH
-    from uav_tracker.perception.methods import DetectorMethodConfig
 
     s, kind = job.settings, base_method(job.method)
     if kind == "c3net":
         return [str(s.c3net_model(job.method) or DEFAULT_MODEL_PATH)]
     if kind == "pdn":
-        return [str(s.pdn_model or DetectorMethodConfig().pdn_model)]
+        return [str(s.detector_config().pdn_model)]
     if kind == "tinyyolo":
-        d = Path(s.yolo_dir) if s.yolo_dir else None
-        return [s.yolo_cfg or str(d / "yolov3-tiny.cfg" if d else ""),
-                s.yolo_weights or str(d / "yolov3-tiny.weights" if d else "")]
+        yolo = s.detector_config().yolo_config()
+        return [str(yolo.cfg_path), str(yolo.weights_path)]
     return []
 
 
@@ -92,24 +91,18 @@ class ResultCache:
 
     def __init__(self, root: Path | None) -> None:
         self.root = root
-        self.hits = 0
-        self.misses = 0
 
     def get(self, key: str) -> dict[str, Any] | None:
         if self.root is None:
             return None
         path = self.root / f"{key}.json"
         try:
-            out = json.loads(path.read_text())
+            return json.loads(path.read_text())
         except FileNotFoundError:
-            self.misses += 1
             return None
         except (OSError, ValueError) as e:  # a torn or foreign file: measure again, do not trust it
             log.warning("ignoring unreadable cache entry %s: %s", path, e)
-            self.misses += 1
             return None
-        self.hits += 1
-        return out
 
     def put(self, key: str, result: dict[str, Any]) -> None:
         if self.root is None:

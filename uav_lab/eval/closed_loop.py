@@ -136,19 +136,10 @@ def recovery_timing(visible: dict[int, int], steps: list[tuple[int, str]], fps: 
 
 def open_scene_ref(ref: SceneRef) -> Any:
     """Open the scene ``ref`` names (``sitl.scenes.open_scene``; a frame range through ``RangeScene``)."""
-    from sitl.scenes import STRANDING, SceneSpec, open_scene
+    from sitl.scenes import SceneSpec, open_scene
 
-    if ref.is_synthetic or ref.source == STRANDING:
-        from sitl.scenes.synth.stranding import STRANDING_FRAMES
-        from sitl.scenes.synthetic import SyntheticConfig, SyntheticScene
-
-        extra: dict[str, Any] = dict(ref.synthetic)
-        default = SyntheticConfig().frames
-        if ref.source == STRANDING:
-            extra["scenario"], default = "stranding", STRANDING_FRAMES
-        scene = SyntheticScene(SyntheticConfig(seed=ref.seed, frames=ref.frames or default, **extra))
-    else:
-        scene = open_scene(SceneSpec(source=ref.source, fps=ref.fps))
+    scene = open_scene(SceneSpec(source=ref.source, seed=ref.seed, frames=ref.frames, fps=ref.fps,
+                                 synthetic=ref.synthetic))
     if ref.start is not None or ref.end is not None:
         from sitl.scenes.ranged import RangeScene
 

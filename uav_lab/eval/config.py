@@ -36,8 +36,7 @@ class SceneRef:
     :class:`~sitl.scenes.synth.config.SyntheticConfig` overrides ``synthetic``), ``synthetic-stranding``
     (its lost-target scenario) or an aerial world (``aerial-hover:0:200``). ``start`` / ``end`` cut a
     frame range out of a MOT folder (closed loop and still windows alike); ``fps`` overrides a folder's
-    frame rate. ``leaves``: the people being followed leave the view (lost-target recovery must start).
-    ``still``: the sequence also gives still windows (Table 2); single-target scenes do not (their other
+    frame rate. ``still``: the sequence also gives still windows (Table 2); single-target scenes do not (their other
     people are not labelled).
     """
 
@@ -49,7 +48,6 @@ class SceneRef:
     end: int | None = None
     fps: float | None = None
     synthetic: tuple[tuple[str, float], ...] = ()
-    leaves: bool = False
     still: bool = True
 
     @property

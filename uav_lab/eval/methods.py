@@ -102,7 +102,8 @@ def steering_factory(method: str, settings: MethodSettings, *, threads: int | No
 
 
 StillPredictor = Callable[[list[np.ndarray], np.ndarray], np.ndarray]
-"""``(images, labels (N, 2)) -> predictions (N, 2)`` on single frames, no history."""
+"""``(images, labels (N, 2)) -> predictions (N, 2)`` on single frames, no history; a C3Net model with a presence
+output answers ``(N, 3)``, the presence in the last column."""
 
 
 def still_predictor(method: str, settings: MethodSettings) -> StillPredictor:
@@ -119,8 +120,7 @@ def still_predictor(method: str, settings: MethodSettings) -> StillPredictor:
         def c3net(images: list[np.ndarray], labels: np.ndarray) -> np.ndarray:
             if not images:
                 return np.zeros((0, 2), np.float32)
-            out = [predictor.predict_batch(images[k : k + 64]) for k in range(0, len(images), 64)]
-            return np.concatenate(out)[:, :2]  # a presence output, where there is one, is not a displacement
+            return np.concatenate([predictor.predict_batch(images[k : k + 64]) for k in range(0, len(images), 64)])
 
         return c3net
     if method in DETECTOR_METHODS:

@@ -51,20 +51,17 @@ def run_still(job: StillJob) -> dict[str, Any]:
     wins = still_windows(job.spec, job.eval_config)
     predict = still_predictor(job.method, job.settings)
     labels = wins.label_array
-    pred = predict(wins.images, labels)
+    full = predict(wins.images, labels)
+    blank = predict(wins.empties, np.zeros((len(wins.empties), 2), np.float32))
+    pred, empty = full[:, :2], blank[:, :2]
     err = StillImageError()
     for p, t in zip(pred, labels):
         err.update(Displacement(float(p[0]), float(p[1])), Displacement(float(t[0]), float(t[1])))
     table = err.result()
     big = np.abs(labels) >= job.eval_config.sign_min_abs
     direction = float((np.sign(pred[big]) == np.sign(labels[big])).mean()) if big.any() else float("nan")
-    empty = predict(wins.empties, np.zeros((len(wins.empties), 2), np.float32))
     no_output = float(np.mean(np.all(pred == 0.0, axis=1))) if len(pred) else float("nan")
-    auroc = float("nan")
-    if base_method(job.method) == "c3net":
-        p_full, p_empty = presence_outputs(job, wins.images), presence_outputs(job, wins.empties)
-        if p_full is not None and p_empty is not None:
-            auroc = roc_auc(p_full, p_empty)
+    auroc = roc_auc(_presence(full), _presence(blank)) if full.shape[1] > 2 else float("nan")
     return {
         "data": job.spec.name,
         "method": job.method,
@@ -83,15 +80,9 @@ def run_still(job: StillJob) -> dict[str, Any]:
     }
 
 
-def presence_outputs(job: StillJob, images: list[np.ndarray]) -> np.ndarray | None:
-    """The C3Net model's presence output on ``images`` (None: the model has none)."""
-    from uav_tracker.model.predictor import load_predictor
-
-    predictor = load_predictor(job.settings.c3net_model(job.method), threads=job.settings.threads)
-    if not images:
-        return np.zeros(0, np.float32)
-    out = np.concatenate([predictor.predict_batch(images[k : k + 64]) for k in range(0, len(images), 64)])
-    return out[:, 2] if out.shape[1] > 2 else None
+def _presence(out: np.ndarray) -> np.ndarray:
+    """The presence column of a predictor's output (empty when it has none)."""
+    return out[:, 2] if out.shape[1] > 2 else np.zeros(0, np.float32)
 
 
 def roc_auc(positives: np.ndarray, negatives: np.ndarray) -> float:

@@ -65,7 +65,7 @@ def generalisation(data_root: Path) -> tuple[SceneRef, ...]:
                  synthetic=(("mean_people", 5.0),)),
         SceneRef(name="synthetic:904-groups", source="synthetic", seed=904, frames=n,
                  synthetic=(("group_fraction", 0.9),)),
-        SceneRef(name="synthetic-stranding", source="synthetic-stranding", seed=0, leaves=True, still=False),
+        SceneRef(name="synthetic-stranding", source="synthetic-stranding", seed=0, still=False),
         *(SceneRef(name=f"UAV123-{c}", source=str(uav / c), fps=UAV123_FPS, still=False) for c in UAV123_CLIPS),
         SceneRef(name="aerial-orbit:0:200", source="aerial-orbit:0:200"),
     )

@@ -184,12 +184,8 @@ def load_scene_frames(spec: DataSpec, *, with_plate: bool = True) -> SceneFrames
     """Load the frames of a MOT or synthetic spec into memory."""
     from sitl.scenes import SceneSpec, open_scene
 
-    if spec.kind == "synthetic" and spec.synthetic:
-        from sitl.scenes.synthetic import SyntheticConfig, SyntheticScene
-
-        scene = SyntheticScene(SyntheticConfig(seed=spec.seed, frames=spec.frames, **dict(spec.synthetic)))
-    elif spec.kind == "synthetic":
-        scene = open_scene(SceneSpec(source="synthetic", seed=spec.seed, frames=spec.frames))
+    if spec.kind == "synthetic":
+        scene = open_scene(SceneSpec(source="synthetic", seed=spec.seed, frames=spec.frames, synthetic=spec.synthetic))
     elif spec.kind == "mot":
         scene = open_scene(SceneSpec(source=spec.path))
     else:

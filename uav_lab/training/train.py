@@ -332,6 +332,7 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
     if cfg.ema is not None:
         from torch.optim.swa_utils import AveragedModel
 
+        # its first update copies the weights as they are then (after --init or the first step), a resume loads it
         ema = AveragedModel(model, avg_fn=ema_avg_fn(cfg.ema), use_buffers=True)
     history: list[dict[str, Any]] = []
     start_epoch, best_loss, wall_before = 0, math.inf, 0.0
@@ -367,8 +368,6 @@ def train(cfg: TrainConfig) -> dict[str, Any]:
             log.info("initialised weights from %s; the presence head starts fresh", cfg.init)
         else:
             log.info("initialised weights from %s", cfg.init)
-        if ema is not None:  # the average starts at the initial weights, not at the random ones
-            ema = type(ema)(model, avg_fn=ema.avg_fn, use_buffers=True)
 
     net: torch.nn.Module = model
     if distributed:
