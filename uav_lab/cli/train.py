@@ -69,6 +69,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--close-paste-fraction", type=float, default=0.25,
                    help="share of pasted windows whose people are 1.4-2.6x their source size, much closer to the "
                         "camera than in the source scene (default 0.25; the rest 0.6-1.5x)")
+    p.add_argument("--vegetation-fraction", type=float, default=0.0,
+                   help="share of windows given 1-3 procedural shrubs, flowering bushes, hedges or flower beds "
+                        "where they cover no labelled person, as distractors (default 0)")
     p.add_argument("--no-copy-paste", action="store_true", help="disable copy-paste augmentation")
     p.add_argument("--window-scale", default="0.5,1.6", metavar="LO,HI",
                    help="training window width relative to 320 px, drawn log-uniform (zoom; labels stay exact). "
@@ -197,6 +200,7 @@ def _train(args: argparse.Namespace) -> int:
             category_weights=(empty, rest * 3 / 7, rest * 4 / 7), paste_fraction=args.paste_fraction,
             fixed_share=args.fixed_share, aerial_share=args.aerial_share,
             close_paste_fraction=args.close_paste_fraction, synthetic_share=args.synthetic_share,
+            vegetation_fraction=args.vegetation_fraction,
             window_scale_range=_pair(args.window_scale, "--window-scale"),
         ),
     )

@@ -38,6 +38,7 @@ from uav_lab.training.frames import FixedWindows, SceneFrames, clean_plate, load
 from uav_lab.training.labels import CATEGORIES, NO_BOXES, OUTPUT_SIZE, category_of, target_offset, window_boxes
 from uav_lab.training.paste import Cutout, cut_people, feather_mask, paste_people, silhouette
 from uav_lab.training.specs import DataSpec, parse_data_spec
+from uav_lab.training.vegetation import paste_vegetation
 from uav_tracker.errors import ConfigError
 from uav_tracker.geometry.camera import CameraConfig, VirtualCamera
 from uav_tracker.geometry.truth import view_truth
@@ -71,6 +72,9 @@ class SamplerConfig:
     fixed_share: float | None = None
     """Share of samples drawn from dataset folders (e.g. mined hard negatives) when scenes are present too;
     None: a dataset folder counts as one more real source."""
+    vegetation_fraction: float = 0.0
+    """Fraction of windows given 1-3 procedural shrubs, flowering bushes, hedges or flower beds
+    (:mod:`uav_lab.training.vegetation`) where they cover no labelled person; the label is unchanged."""
     hflip: float = 0.5
     photometric: PhotometricConfig = field(default_factory=PhotometricConfig)
     augment: bool = True
@@ -81,7 +85,7 @@ class SamplerConfig:
         if self.fixed_share is not None and not 0.0 <= self.fixed_share < 1.0:
             raise ConfigError(f"fixed_share={self.fixed_share} must be in [0, 1)")
         for name in ("paste_fraction", "close_paste_fraction", "plate_empty_fraction", "hflip", "synthetic_share",
-                     "aerial_share"):
+                     "aerial_share", "vegetation_fraction"):
             v = getattr(self, name)
             if not 0.0 <= v <= 1.0:
                 raise ConfigError(f"{name}={v} must be in [0, 1]")
@@ -272,6 +276,9 @@ class WindowSampler:
                 boxes: np.ndarray = NO_BOXES) -> Sample:
         cfg = self.config
         if cfg.augment:
+            # a fixed window without boxes may hold people anywhere: vegetation only where it is empty
+            if cfg.vegetation_fraction and (len(boxes) or cat == "empty") and rng.random() < cfg.vegetation_fraction:
+                img, _ = paste_vegetation(img, boxes, rng)
             if rng.random() < cfg.hflip:
                 img = np.ascontiguousarray(img[:, ::-1])
                 label = label * np.array([-1.0, 1.0], np.float32)
