@@ -159,6 +159,7 @@ def _network_ms(steering: SteeringMethod, frame: np.ndarray, iters: int) -> dict
     from uav_tracker.model.preprocess import preprocess
 
     x = preprocess(frame, size=predictor.input_size)
+    x = np.concatenate([x] * getattr(predictor, "frames", 1), axis=1)  # a two-frame network: 6 channels
     for _ in range(20):
         forward(x)
     ts = []

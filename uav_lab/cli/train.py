@@ -106,6 +106,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--channels", default=None, metavar="C1,...,C6",
                    help="filters per conv block (default the shipped 16,24,32,48,48,48); a wider network for the "
                         "capacity sweep")
+    p.add_argument("--frames", type=int, choices=(1, 2), default=1,
+                   help="frames the network sees: 1 (default) or 2, the current frame and the previous one (6 input "
+                        "channels), so it can see what moves. Training draws each window with its source's previous "
+                        "frame, seen before the camera moved; --init from a one-frame model starts the previous "
+                        "frame's weights at 0")
     p.add_argument("--loso", action="store_true",
                    help="leave-one-sequence-out validation of this recipe: one training per held-out sequence "
                         "(default every real MOT sequence among --data), on every other source, scored on the "
@@ -170,7 +175,7 @@ def _train(args: argparse.Namespace) -> int:
 
     empty = args.empty_fraction
     rest = 1.0 - empty
-    model_cfg = C3NetConfig(presence=args.presence)
+    model_cfg = C3NetConfig(presence=args.presence, frames=args.frames)
     if args.channels:
         from dataclasses import replace
 

@@ -58,9 +58,11 @@ class AerialSource:
         self.fovs_deg = tuple(float(f) for f in fovs_deg)
         self._views: list[AerialView] = []  # one per FoV, built on first use in each process
         self._scene: AerialScene | None = None
+        self._last: tuple[AerialView, int, float, float] | None = None
+        """The last window's view, frame and angles (for :meth:`previous`)."""
 
     def __getstate__(self) -> dict[str, Any]:
-        return {"name": self.name, "fovs_deg": self.fovs_deg, "_views": [], "_scene": None}
+        return {"name": self.name, "fovs_deg": self.fovs_deg, "_views": [], "_scene": None, "_last": None}
 
     def _open(self) -> None:
         from sitl.scenes import SceneSpec, open_scene
@@ -105,7 +107,24 @@ class AerialSource:
                 break
         assert best is not None
         pitch, yaw, truth, got = best
+        self._last = (view, index, pitch, yaw)
         return view.render(index, pitch, yaw), truth, got
+
+    def previous(self, motion_px: tuple[float, float] | None) -> np.ndarray:
+        """The frame before the last :meth:`window`'s, seen before the camera moved by ``motion_px``.
+
+        ``motion_px`` ``(dx, dy)``: how far the view's centre moved between the two frames, in 320x240
+        pixels (x right, y down). None: the same frame, camera still (a held frame).
+        """
+        if self._last is None:
+            raise RuntimeError("AerialSource.previous() before any window()")
+        view, index, pitch, yaw = self._last
+        if motion_px is None:
+            return view.render(index, pitch, yaw)
+        fov = view.fov
+        dx, dy = motion_px
+        w, h = OUTPUT_SIZE
+        return view.render(max(index - 1, 0), pitch + dy / (h / 2) * fov.v_deg / 2, yaw - dx / (w / 2) * fov.h_deg / 2)
 
     def _propose(self, view: AerialView, index: int, cat: str, rng: np.random.Generator) -> tuple[float, float]:
         """Gimbal ``(pitch, yaw)`` (pitch vs the horizon, yaw vs the nose) for a window of category ``cat``."""

@@ -28,7 +28,9 @@ import logging
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
+import cv2
 import numpy as np
 
 from sitl.scene import Target
@@ -38,7 +40,7 @@ from uav_lab.training.frames import FixedWindows, SceneFrames, clean_plate, load
 from uav_lab.training.labels import CATEGORIES, NO_BOXES, OUTPUT_SIZE, category_of, target_offset, window_boxes
 from uav_lab.training.paste import Cutout, cut_people, feather_mask, paste_people, silhouette
 from uav_lab.training.specs import DataSpec, parse_data_spec
-from uav_lab.training.vegetation import paste_vegetation
+from uav_lab.training.vegetation import paste_vegetation, paste_vegetation_pair
 from uav_tracker.errors import ConfigError
 from uav_tracker.geometry.camera import CameraConfig, VirtualCamera
 from uav_tracker.geometry.truth import view_truth
@@ -75,6 +77,10 @@ class SamplerConfig:
     vegetation_fraction: float = 0.0
     """Fraction of windows given 1-3 procedural shrubs, flowering bushes, hedges or flower beds
     (:mod:`uav_lab.training.vegetation`) where they cover no labelled person; the label is unchanged."""
+    pairs: bool = False
+    """Draw each window with the frame before it (:attr:`Sample.previous`), for two-frame networks: the
+    source's previous frame seen before the camera moved (:attr:`motion`); off, nothing else changes."""
+    motion: MotionConfig = field(default_factory=lambda: MotionConfig())
     hflip: float = 0.5
     photometric: PhotometricConfig = field(default_factory=PhotometricConfig)
     augment: bool = True
@@ -94,6 +100,46 @@ class SamplerConfig:
             raise ConfigError(f"window_scale_range must be 0 < lo <= hi, got {self.window_scale_range}")
 
 
+@dataclass(frozen=True, kw_only=True)
+class MotionConfig:
+    """How far the camera moves between a window's previous frame and its own (320x240 pixels)."""
+
+    still: float = 0.15
+    """Share of pairs whose previous frame is the frame itself (a held frame, a hovering camera at rest)."""
+    sigma_px: float = 8.0
+    """Per-axis normal spread of the move (a tracking camera's usual step)."""
+    jump: float = 0.2
+    """Share of moves drawn uniform in +-``jump_px`` instead (a slew toward a new target)."""
+    jump_px: float = 48.0
+
+    def __post_init__(self) -> None:
+        for name in ("still", "jump"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ConfigError(f"motion {name}={getattr(self, name)} must be in [0, 1]")
+        if self.sigma_px < 0 or self.jump_px < 0:
+            raise ConfigError(f"motion sigma_px / jump_px must be >= 0, got {self.sigma_px} / {self.jump_px}")
+
+    def draw(self, rng: np.random.Generator) -> tuple[float, float] | None:
+        """A move ``(dx, dy)`` of the view's centre from the previous frame to this one; None: the same frame."""
+        if rng.random() < self.still:
+            return None
+        if rng.random() < self.jump:
+            return float(rng.uniform(-self.jump_px, self.jump_px)), float(rng.uniform(-self.jump_px, self.jump_px))
+        return float(rng.normal(0.0, self.sigma_px)), float(rng.normal(0.0, self.sigma_px))
+
+
+def shifted(img: np.ndarray, motion_px: tuple[float, float] | None) -> np.ndarray:
+    """``img`` as the frame before it, the view's centre since moved by ``motion_px``; None: ``img`` itself.
+
+    For what holds still (a clean plate, a fixed window): nothing but the camera moved.
+    """
+    if motion_px is None:
+        return img
+    dx, dy = motion_px
+    m = np.float32([[1, 0, dx], [0, 1, dy]])  # a point at u now was at u + motion before
+    return cv2.warpAffine(img, m, (img.shape[1], img.shape[0]), flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_REFLECT)
+
+
 VAL_CATEGORY_WEIGHTS = (0.25, 0.35, 0.4)
 """Empty / small / large windows of the validation and evaluation sets."""
 
@@ -108,6 +154,8 @@ class Sample:
     boxes: np.ndarray = field(default_factory=lambda: np.zeros((0, 4), np.float32))
     """Visible people (>50 % inside) as ``(N, 4)`` xywh in the window's output pixels, clipped to it;
     empty for fixed dataset windows, which carry no boxes (a detector trains on scene windows only)."""
+    previous: np.ndarray | None = None
+    """With :attr:`SamplerConfig.pairs`: the frame before, as the camera saw it then (same size, same augmentation)."""
 
 
 class WindowSampler:
@@ -174,18 +222,28 @@ class WindowSampler:
             cat = CATEGORIES[int(rng.choice(3, p=self._cat_p))]
             img, truth, got = src_a.window(cat, rng, cfg.small_max)
             label = np.array([truth.label.x, truth.label.y], np.float32)
-            return self._finish(img, label, got, src_a.name, rng, window_boxes(truth, OUTPUT_SIZE))
+            pair = None
+            if cfg.pairs:
+                motion = cfg.motion.draw(rng)
+                pair = (src_a.previous(motion), motion)
+            return self._finish(img, label, got, src_a.name, rng, window_boxes(truth, OUTPUT_SIZE), pair)
         if k >= len(self.scenes):
             return self._fixed_sample(self.fixed[k - len(self.scenes)], rng)
         scene = self.scenes[k]
         cat = CATEGORIES[int(rng.choice(3, p=self._cat_p))]
+        previous: np.ndarray | None = None
         if cat == "empty" and self.plates and rng.random() < cfg.plate_empty_fraction:
             plate, busy = self.plates[int(rng.integers(len(self.plates)))]
             got = self._plate_window(plate, busy, rng)
             if got is not None:
-                return self._finish(got, np.zeros(2, np.float32), "empty", "plate", rng, NO_BOXES)
+                pair = None
+                if cfg.pairs:
+                    motion = cfg.motion.draw(rng)
+                    pair = (shifted(got, motion), motion)
+                return self._finish(got, np.zeros(2, np.float32), "empty", "plate", rng, NO_BOXES, pair)
             i = int(rng.integers(len(scene.images)))
             image, targets, src = scene.images[i], scene.targets[i], scene.name
+            previous = scene.images[max(i - 1, 0)]
         elif cat != "empty" and self.cutouts and self.plates and rng.random() < cfg.paste_fraction:
             plate, _busy = self.plates[int(rng.integers(len(self.plates)))]
             n = int(rng.geometric(0.4))
@@ -193,11 +251,16 @@ class WindowSampler:
             image, targets = paste_people(plate, self.cutouts, rng, min(n, 8),
                                           scale_range=(1.4, 2.6) if big else (0.6, 1.5))
             src = "paste"
+            previous = image  # pasted people stand still
         else:
             i = int(rng.integers(len(scene.images)))
             image, targets, src = scene.images[i], scene.targets[i], scene.name
-        win_img, label, got, boxes = self._window(image, targets, cat, rng)
-        return self._finish(win_img, label, got, src, rng, boxes)
+            previous = scene.images[max(i - 1, 0)]
+        if not cfg.pairs:
+            win_img, label, got, boxes = self._window(image, targets, cat, rng)
+            return self._finish(win_img, label, got, src, rng, boxes)
+        win_img, label, got, boxes, pair = self._window_pair(image, previous, targets, cat, rng)
+        return self._finish(win_img, label, got, src, rng, boxes, pair)
 
     # --- windows --------------------------------------------------------------------------
     def _window_size(self, frame_wh: tuple[int, int], rng: np.random.Generator) -> tuple[int, int]:
@@ -211,6 +274,31 @@ class WindowSampler:
     def _window(
         self, image: np.ndarray, targets: tuple[Target, ...], cat: str, rng: np.random.Generator, tries: int = 12
     ) -> tuple[np.ndarray, np.ndarray, str, np.ndarray]:
+        cam, (pitch, yaw, truth, got) = self._choose_window(image, targets, cat, rng, tries)
+        img = cam.render(image, pitch, yaw)
+        return img, np.array([truth.label.x, truth.label.y], np.float32), got, window_boxes(truth, OUTPUT_SIZE)
+
+    def _window_pair(
+        self, image: np.ndarray, previous: np.ndarray, targets: tuple[Target, ...], cat: str, rng: np.random.Generator,
+    ) -> tuple[np.ndarray, np.ndarray, str, np.ndarray, tuple[np.ndarray, tuple[float, float] | None]]:
+        """:meth:`_window`, and the ``previous`` frame seen before the camera moved (the same frame when still)."""
+        cam, (pitch, yaw, truth, got) = self._choose_window(image, targets, cat, rng)
+        img = cam.render(image, pitch, yaw)
+        motion = self.config.motion.draw(rng)
+        if motion is None:
+            before = img
+        else:
+            win = cam.window(pitch, yaw)
+            cx, cy = (win.left + win.right) / 2.0, (win.top + win.bottom) / 2.0
+            sx, sy = (win.right - win.left) / OUTPUT_SIZE[0], (win.bottom - win.top) / OUTPUT_SIZE[1]
+            before = cam.render(previous, *cam.angles_for_centre(cx - motion[0] * sx, cy - motion[1] * sy))
+        label = np.array([truth.label.x, truth.label.y], np.float32)
+        return img, label, got, window_boxes(truth, OUTPUT_SIZE), (before, motion)
+
+    def _choose_window(
+        self, image: np.ndarray, targets: tuple[Target, ...], cat: str, rng: np.random.Generator, tries: int = 12
+    ) -> tuple[VirtualCamera, tuple[float, float, Any, str]]:
+        """A camera over ``image`` and the window's ``(pitch, yaw, truth, category)``, ``cat`` where one is found."""
         fw, fh = image.shape[1], image.shape[0]
         ww, wh = self._window_size((fw, fh), rng)
         cam = VirtualCamera((fw, fh), CameraConfig(window_size=(ww, wh), output_size=OUTPUT_SIZE))
@@ -225,9 +313,7 @@ class WindowSampler:
             if got == cat:
                 break
         assert best is not None
-        pitch, yaw, truth, got = best
-        img = cam.render(image, pitch, yaw)
-        return img, np.array([truth.label.x, truth.label.y], np.float32), got, window_boxes(truth, OUTPUT_SIZE)
+        return cam, best
 
     def plate_window(self, rng: np.random.Generator) -> tuple[np.ndarray, int] | None:
         """An empty window (no augmentation) of a random clean plate and the plate's index; None if none fits."""
@@ -270,23 +356,44 @@ class WindowSampler:
         i = int(rng.integers(len(fw.images)))
         label = fw.labels[i].copy()
         cat = category_of(int(fw.visible[i]), float(label[0]), float(label[1]), self.config.small_max)
-        return self._finish(fw.images[i], label, cat, fw.name, rng)
+        pair = None
+        if self.config.pairs:
+            motion = self.config.motion.draw(rng)
+            pair = (shifted(fw.images[i], motion), motion)
+        return self._finish(fw.images[i], label, cat, fw.name, rng, pair=pair)
 
     def _finish(self, img: np.ndarray, label: np.ndarray, cat: str, src: str, rng: np.random.Generator,
-                boxes: np.ndarray = NO_BOXES) -> Sample:
+                boxes: np.ndarray = NO_BOXES,
+                pair: tuple[np.ndarray, tuple[float, float] | None] | None = None) -> Sample:
+        """Augment the window (and, with ``pair`` = ``(previous, motion)``, its previous frame alike)."""
         cfg = self.config
+        previous = None if pair is None else pair[0]
         if cfg.augment:
             # a fixed window without boxes may hold people anywhere: vegetation only where it is empty
             if cfg.vegetation_fraction and (len(boxes) or cat == "empty") and rng.random() < cfg.vegetation_fraction:
-                img, _ = paste_vegetation(img, boxes, rng)
+                if pair is None:
+                    img, _ = paste_vegetation(img, boxes, rng)
+                else:  # the same plants, where they were before the camera moved
+                    img, previous = paste_vegetation_pair(img, previous, pair[1], boxes, rng)
             if rng.random() < cfg.hflip:
                 img = np.ascontiguousarray(img[:, ::-1])
+                if previous is not None:
+                    previous = np.ascontiguousarray(previous[:, ::-1])
                 label = label * np.array([-1.0, 1.0], np.float32)
                 if len(boxes):
                     boxes = boxes.copy()
                     boxes[:, 0] = img.shape[1] - boxes[:, 0] - boxes[:, 2]
-            img = photometric(img, rng, cfg.photometric)
-        return Sample(image=img, label=label.astype(np.float32), category=cat, source=src, boxes=boxes)
+            if previous is None:
+                img = photometric(img, rng, cfg.photometric)
+            else:  # one draw of the augmentation for both frames: the same camera, the same light
+                state = rng.bit_generator.state
+                img = photometric(img, rng, cfg.photometric)
+                after = rng.bit_generator.state
+                rng.bit_generator.state = state
+                previous = photometric(previous, rng, cfg.photometric)
+                rng.bit_generator.state = after
+        return Sample(image=img, label=label.astype(np.float32), category=cat, source=src, boxes=boxes,
+                      previous=previous)
 
 
 # --------------------------------------------------------------------------------------------

@@ -118,7 +118,11 @@ class FitTask(ABC):
 
     def same_network(self, saved: dict[str, Any], model: torch.nn.Module) -> bool:
         """Whether a checkpoint's architecture config ``saved`` is ``model``'s (any format's spelling of it)."""
-        return saved == self.model_config(model)
+        return self.full_config(saved) == self.model_config(model)
+
+    def full_config(self, saved: dict[str, Any]) -> dict[str, Any]:
+        """A checkpoint's architecture config with the defaults of keys it predates filled in (by default as saved)."""
+        return saved
 
     def initialise(self, model: torch.nn.Module) -> None:
         """Weights to start from on a fresh start (not on a resume); by default the random initialisation."""
@@ -347,8 +351,8 @@ def _resume(task: FitTask, path: Path, model: torch.nn.Module, optimizer: torch.
         raise ConfigError(f"--resume: {path} holds a {ck.kind} run, not a {task.kind} one")
     state = TrainingState.from_checkpoint(ck, path, default_best)
     if not task.same_network(ck.config, model):
-        ours = task.model_config(model)
-        diff = sorted(k for k in set(ck.config) | set(ours) if ck.config.get(k) != ours.get(k))
+        ours, saved = task.model_config(model), task.full_config(ck.config)
+        diff = sorted(k for k in set(saved) | set(ours) if saved.get(k) != ours.get(k))
         raise ConfigError(f"--resume: {path} was trained with another network ({', '.join(diff) or 'config'} "
                           "differ)")
     try:

@@ -163,7 +163,13 @@ class WindowDataset(Dataset):
         """Image and target ``(x, y, visible)``: the label and 1 when at least one target is visible."""
         s = self.sampler(np.random.default_rng([self.seed, int(g)]))
         target = np.append(s.label, np.float32(s.category != "empty")).astype(np.float32)
-        return torch.from_numpy(preprocess(s.image)[0]), torch.from_numpy(target)
+        return torch.from_numpy(network_input(s.image, s.previous)[0]), torch.from_numpy(target)
+
+
+def network_input(image: np.ndarray, previous: np.ndarray | None = None) -> np.ndarray:
+    """``1x3xHxW`` for one window, or ``1x6xHxW`` with its previous frame (the two-frame network's input)."""
+    x = preprocess(image)
+    return x if previous is None else np.concatenate([x, preprocess(previous)], axis=1)
 
 
 @dataclass
@@ -173,26 +179,32 @@ class ValSet:
     images: np.ndarray
     labels: np.ndarray
     empty: np.ndarray
+    previous: np.ndarray | None = None
+    """Two-frame networks: each window's previous frame."""
 
 
 def build_val_set(sampler: WindowSampler, n: int, seed: int) -> ValSet:
     """Draw ``n`` fixed windows (no augmentation) from ``sampler``."""
-    imgs, labels, empty = [], [], []
+    imgs, labels, empty, previous = [], [], [], []
     for i in range(n):
         s = sampler(np.random.default_rng([seed, VAL_SEED_OFFSET + i]))
         imgs.append(s.image)
         labels.append(s.label)
         empty.append(s.category == "empty")
-    return ValSet(np.stack(imgs), np.stack(labels).astype(np.float32), np.asarray(empty, bool))
+        previous.append(s.previous)
+    pairs = np.stack(previous) if previous and previous[0] is not None else None
+    return ValSet(np.stack(imgs), np.stack(labels).astype(np.float32), np.asarray(empty, bool), pairs)
 
 
 @torch.no_grad()
-def predict_images(model: C3Net, images: np.ndarray, device: torch.device, batch: int = 64) -> np.ndarray:
-    """fp32 predictions ``Nx2`` for BGR uint8 images ``NxHxWx3``."""
+def predict_images(model: C3Net, images: np.ndarray, device: torch.device, batch: int = 64,
+                   previous: np.ndarray | None = None) -> np.ndarray:
+    """fp32 predictions ``Nx2`` for BGR uint8 images ``NxHxWx3`` (with ``previous``: their previous frames)."""
     model.eval()
     out = []
     for i in range(0, len(images), batch):
-        x = np.concatenate([preprocess(im) for im in images[i : i + batch]])
+        x = np.concatenate([network_input(im, None if previous is None else previous[i + j])
+                            for j, im in enumerate(images[i : i + batch])])
         out.append(model(torch.from_numpy(x).to(device)).float().cpu().numpy())
     return np.concatenate(out) if out else np.zeros((0, 2), np.float32)
 
@@ -252,9 +264,10 @@ class C3NetTask(FitTask):
 
     def prepare(self, is_main: bool) -> None:
         cfg = self.cfg
-        self.bundle = build_sampler(cfg.data, config=cfg.sampler, copy_paste=cfg.copy_paste, extra_plates=cfg.plates)
+        sampler = replace(cfg.sampler, pairs=cfg.model.frames == 2)  # a two-frame network sees each window's previous
+        self.bundle = build_sampler(cfg.data, config=sampler, copy_paste=cfg.copy_paste, extra_plates=cfg.plates)
         if is_main and cfg.val and cfg.val_samples > 0:
-            val_cfg = replace(cfg.sampler, augment=False, paste_fraction=0.0, category_weights=VAL_CATEGORY_WEIGHTS)
+            val_cfg = replace(sampler, augment=False, paste_fraction=0.0, category_weights=VAL_CATEGORY_WEIGHTS)
             vb = build_sampler(cfg.val, config=val_cfg, copy_paste=False)
             self.val_set = build_val_set(vb.sampler, cfg.val_samples, cfg.seed)
 
@@ -278,12 +291,24 @@ class C3NetTask(FitTask):
         except ConfigError:
             return False
 
+    def full_config(self, saved: dict[str, Any]) -> dict[str, Any]:
+        try:
+            return C3NetConfig.from_dict(saved).to_dict()
+        except (ConfigError, TypeError):
+            return saved
+
     def initialise(self, model: torch.nn.Module) -> None:
         """``--init``: its weights; a presence head the initial model lacks starts fresh."""
         cfg = self.cfg
         if cfg.init is None:
             return
         init_state = load_checkpoint(cfg.init).model.state_dict()
+        first = "blocks.0.0.weight"
+        w0 = init_state.get(first)
+        if cfg.model.frames == 2 and w0 is not None and w0.shape[1] == 3:
+            # a one-frame network grows a second frame's inputs, at zero: it starts as the one-frame network did
+            init_state[first] = torch.cat([w0, torch.zeros_like(w0)], dim=1)
+            log.info("--init %s: a one-frame network; the previous frame's input weights start at 0", cfg.init)
         new_head = cfg.model.presence and not any(k.startswith("presence_head.") for k in init_state)
         try:
             missing, _ = model.load_state_dict(init_state, strict=not new_head)
@@ -327,7 +352,8 @@ class C3NetTask(FitTask):
     def validate(self, model: torch.nn.Module, device: torch.device) -> dict[str, float]:
         if self.val_set is None:
             return {}
-        pred = predict_images(model, self.val_set.images, device)  # type: ignore[arg-type]
+        pred = predict_images(model, self.val_set.images, device,  # type: ignore[arg-type]
+                              previous=self.val_set.previous)
         return validation_metrics(pred, self.val_set, self.cfg.presence_weight)
 
     def monitored(self, row: dict[str, Any]) -> float:

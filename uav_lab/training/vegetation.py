@@ -14,7 +14,7 @@ more thing that is not a person.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
@@ -33,6 +33,25 @@ class Patch:
 
     kind: str
     box: tuple[int, int, int, int]
+    origin: tuple[int, int] = (0, 0)
+    """Where the patch's ``layers`` (colour, alpha, shadow) were placed: their top-left pixel, maybe outside."""
+    layers: tuple[np.ndarray, np.ndarray, np.ndarray] | None = field(default=None, repr=False, compare=False)
+
+
+def paste_vegetation_pair(img: np.ndarray, previous: np.ndarray, motion_px: tuple[float, float] | None,
+                          boxes: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`paste_vegetation` into a frame and into its previous frame: the same plants, standing still.
+
+    In ``previous`` they are where they stood before the view's centre moved by ``motion_px``
+    (``(dx, dy)``; None: the same place).
+    """
+    out, patches = paste_vegetation(img, boxes, rng)
+    before = previous.copy()
+    dx, dy = (0, 0) if motion_px is None else (round(motion_px[0]), round(motion_px[1]))
+    for p in patches:
+        assert p.layers is not None
+        _composite(before, *p.layers, p.origin[0] + dx, p.origin[1] + dy)
+    return out, before
 
 
 def paste_vegetation(img: np.ndarray, boxes: np.ndarray, rng: np.random.Generator, *, count: int | None = None,
@@ -72,7 +91,7 @@ def paste_vegetation(img: np.ndarray, boxes: np.ndarray, rng: np.random.Generato
                 continue
             _composite(out, colour, alpha, shadow, left, top)
             busy[wy0:wy1, wx0:wx1] |= c
-            drawn.append(Patch(kind, (wx0, wy0, wx1 - wx0, wy1 - wy0)))
+            drawn.append(Patch(kind, (wx0, wy0, wx1 - wx0, wy1 - wy0), (left, top), patch))
             break
     return out, drawn
 

@@ -65,7 +65,8 @@ def run_bench(args: argparse.Namespace) -> dict[str, Any]:
     report["preprocess_1280x720_buffered"] = _time(Preprocessor(), full, args.iters, args.warmup)
     for th in args.threads:
         p = OnnxPredictor(onnx_path, threads=th)
-        report["latency"][f"onnxruntime_{th}t"] = _time(p.forward, x, args.iters, args.warmup)
+        xp = np.concatenate([x] * p.frames, axis=1)  # a two-frame network takes 6 channels
+        report["latency"][f"onnxruntime_{th}t"] = _time(p.forward, xp, args.iters, args.warmup)
     if not args.no_torch:
         import torch
 
@@ -78,7 +79,7 @@ def run_bench(args: argparse.Namespace) -> dict[str, Any]:
         report["checkpoint_bytes"] = Path(ck_path).stat().st_size
         report["parameters"] = parameter_count(model)
         report["macs_per_frame"] = count_macs(model, ck.config.input_size)
-        xt = torch.from_numpy(x)
+        xt = torch.from_numpy(np.concatenate([x] * ck.config.frames, axis=1))
         before = torch.get_num_threads()
         try:
             for th in args.threads:

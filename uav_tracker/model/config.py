@@ -33,6 +33,9 @@ class C3NetConfig:
     leaky_slope: float = 0.01
     presence: bool = False
     presence_hidden: int = 16
+    frames: int = 1
+    """Frames in the input: 1 (RGB, ``Nx3xHxW``) or 2 (the current frame's RGB, then the previous frame's:
+    ``Nx6xHxW``), so the network can see what moves."""
 
     def __post_init__(self) -> None:
         n = len(self.channels)
@@ -54,11 +57,18 @@ class C3NetConfig:
                 raise ConfigError(f"{name}={v} must be in [0, 1)")
         if not self.dense or any(d <= 0 for d in self.dense):
             raise ConfigError(f"dense sizes must be positive, got {self.dense}")
+        if self.frames not in (1, 2):
+            raise ConfigError(f"frames must be 1 or 2, got {self.frames}")
         if self.presence_hidden <= 0:
             raise ConfigError(f"presence_hidden must be positive, got {self.presence_hidden}")
         w, h = self.input_size
         if w <= 0 or h <= 0:
             raise ConfigError(f"input_size must be positive, got {self.input_size}")
+
+    @property
+    def in_channels(self) -> int:
+        """Input channels: 3 per frame."""
+        return 3 * self.frames
 
     def feature_sizes(self) -> list[tuple[int, int]]:
         """``(width, height)`` of each block's output map."""

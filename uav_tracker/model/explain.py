@@ -42,7 +42,8 @@ def explain(model: C3Net, image_bgr: np.ndarray, *, block: int | None = None,
         raise ConfigError(f"block must be in 1..{n}, got {block}")
     model = model.eval()
     w, h = model.config.input_size
-    x = torch.from_numpy(preprocess(image_bgr, size=(w, h)))
+    x = preprocess(image_bgr, size=(w, h))
+    x = torch.from_numpy(np.concatenate([x] * model.config.frames, axis=1))  # a still: its own previous frame
     model.keep_maps = True
     try:
         out = model(x)

@@ -70,6 +70,7 @@ def export_onnx(model: C3Net, out: str | Path, *, metadata: dict[str, str] | Non
     out.parent.mkdir(parents=True, exist_ok=True)
     model = model.eval().float().cpu()
     w, h = model.config.input_size
+    c = model.config.in_channels
     buf = io.BytesIO()
     names = [OUTPUT_NAME, PRESENCE_NAME] if model.config.presence else [OUTPUT_NAME]
     graph: torch.nn.Module = _SplitPresence(model) if model.config.presence else model
@@ -77,7 +78,7 @@ def export_onnx(model: C3Net, out: str | Path, *, metadata: dict[str, str] | Non
     with torch.no_grad(), warnings.catch_warnings():
         warnings.simplefilter("ignore", DeprecationWarning)
         torch.onnx.export(
-            graph, (torch.zeros(1, 3, h, w),), buf, input_names=[INPUT_NAME], output_names=names,
+            graph, (torch.zeros(1, c, h, w),), buf, input_names=[INPUT_NAME], output_names=names,
             opset_version=OPSET, dynamic_axes={INPUT_NAME: {0: "batch"}} | {n: {0: "batch"} for n in names},
             do_constant_folding=True, dynamo=False,
         )
@@ -92,7 +93,10 @@ def export_onnx(model: C3Net, out: str | Path, *, metadata: dict[str, str] | Non
     proto = onnx.load(str(tmp))
     tmp.unlink()
     proto.producer_name = "uav-tracker"
-    for k, v in {"input": "RGB float32 1x3x240x320 in [0,1] (uav_tracker.model.preprocess)",
+    what = ("RGB float32 1x3x240x320 in [0,1] (uav_tracker.model.preprocess)" if c == 3 else
+            f"RGB float32 1x{c}x{h}x{w} in [0,1]: the current frame's 3 channels, then the previous frame's "
+            "(uav_tracker.model.preprocess)")
+    for k, v in {"input": what,
                  "output": "normalised displacement (x right, y down) in [-1,1]"
                  + ("; presence: P(at least one target visible)" if model.config.presence else ""),
                  "config": str(model.config.to_dict()), **(metadata or {})}.items():
@@ -115,7 +119,7 @@ def parity_check(
     pred = OnnxPredictor(onnx_path, threads=1)
     w, h = model.config.input_size
     rng = np.random.default_rng(seed)
-    x = rng.random((random_frames, 3, h, w), dtype=np.float32)
+    x = rng.random((random_frames, model.config.in_channels, h, w), dtype=np.float32)
     with torch.no_grad():
         t = model(torch.from_numpy(x)).numpy()
     o = pred.forward(x)
@@ -123,6 +127,7 @@ def parity_check(
     real = None
     if len(real_frames):
         xr = np.concatenate([preprocess(f, size=(w, h)) for f in real_frames])
+        xr = np.concatenate([xr] * model.config.frames, axis=1)  # a still frame is its own previous one
         with torch.no_grad():
             tr = model(torch.from_numpy(xr)).numpy()
         real = float(np.abs(tr - pred.forward(xr)).max())

@@ -23,6 +23,8 @@ class ConvBlock(nn.Sequential):
 class C3Net(nn.Module):
     """C3Net: RGB ``Nx3xHxW`` in [0, 1] -> ``Nx2`` normalised displacement in [-1, 1].
 
+    With ``config.frames == 2`` the input is ``Nx6xHxW``: the current frame, then the previous one.
+
     With ``config.presence`` the output is ``Nx3``: the displacement and the probability that at
     least one target is visible (sigmoid of a second head on the activity map).
 
@@ -35,7 +37,7 @@ class C3Net(nn.Module):
         self.config = config or C3NetConfig()
         cfg = self.config
         blocks: list[nn.Module] = []
-        cin = 3
+        cin = cfg.in_channels
         for cout, k, s in zip(cfg.channels, cfg.kernels, cfg.strides):
             blocks.append(ConvBlock(cin, cout, k, s))
             cin = cout
@@ -115,9 +117,15 @@ def count_macs(model: nn.Module, input_size_wh: tuple[int, int] = (320, 240)) ->
     model.eval()
     try:
         with torch.no_grad():
-            model(torch.zeros(1, 3, input_size_wh[1], input_size_wh[0]))
+            model(torch.zeros(1, _in_channels(model), input_size_wh[1], input_size_wh[0]))
     finally:
         for h in handles:
             h.remove()
         model.train(was_training)
     return total
+
+
+def _in_channels(model: nn.Module) -> int:
+    """The input channels of ``model``'s first convolution (3 for any network that is not a C3Net)."""
+    cfg = getattr(model, "config", None)
+    return cfg.in_channels if isinstance(cfg, C3NetConfig) else 3

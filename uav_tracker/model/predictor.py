@@ -49,13 +49,42 @@ class Predictor(ABC):
     model_hash: str = ""
     path: Path | None = None
     _preprocessor: Preprocessor | None = None
+    _pair: np.ndarray | None = None
+    """Two-frame models: the ``1x6xHxW`` input, the previous frame's channels kept from the last call."""
+    _has_previous: bool = False
 
     def _prepared(self, image_bgr: np.ndarray) -> np.ndarray:
-        """The network input for one frame, in this predictor's reused buffers (the same tensor as ``preprocess``)."""
+        """The network input for one frame, in this predictor's reused buffers (the same tensor as ``preprocess``).
+
+        A two-frame model gets this frame and the one before it (the last frame this predictor was given;
+        the first frame, and the first after :meth:`reset`, is its own previous frame).
+        """
         pre = self._preprocessor
         if pre is None or pre.size != self.input_size:
             pre = self._preprocessor = Preprocessor(self.input_size)
-        return pre(image_bgr)
+            self._pair, self._has_previous = None, False
+        x = pre(image_bgr)
+        if self.frames == 1:
+            return x
+        if self._pair is None:
+            self._pair = np.empty((1, 6, *x.shape[2:]), np.float32)
+        pair = self._pair
+        if self._has_previous:
+            pair[:, 3:] = pair[:, :3]
+        else:
+            pair[:, 3:] = x
+        pair[:, :3] = x
+        self._has_previous = True
+        return pair
+
+    def reset(self) -> None:
+        """Forget the previous frame (a two-frame model's next frame is its own previous one)."""
+        self._has_previous = False
+
+    @property
+    def frames(self) -> int:
+        """Frames the network takes: 1, or 2 (the current frame and the previous one)."""
+        return 1
 
     @abstractmethod
     def _run(self, batch: np.ndarray) -> np.ndarray:
@@ -86,10 +115,12 @@ class Predictor(ABC):
         if len(images) == 0:
             raise FrameError("predict_batch needs at least one image")
         batch = np.concatenate([preprocess(im, size=self.input_size) for im in images])
+        if self.frames == 2:  # unrelated stills: each is its own previous frame
+            batch = np.concatenate([batch, batch], axis=1)
         return self._checked(self._run(batch))
 
     def forward(self, batch: np.ndarray) -> np.ndarray:
-        """Network output ``Nx2`` (float32, checked) for an already preprocessed ``Nx3xHxW`` float32 batch."""
+        """Network output ``Nx2`` (float32, checked) for a preprocessed ``Nx3xHxW`` (``Nx6xHxW``) float32 batch."""
         return self._checked(self._run(batch))
 
     @property
@@ -161,6 +192,10 @@ class OnnxPredictor(Predictor):
         shape = inputs[0].shape
         h, w = shape[2], shape[3]
         self._size = (w, h) if isinstance(w, int) and isinstance(h, int) else INPUT_SIZE
+        c = shape[1]
+        if isinstance(c, int) and c not in (3, 6):
+            raise ModelError(f"{self.path}: not a C3Net model (input has {c} channels, expected 3 or 6)")
+        self._frames = 2 if c == 6 else 1
         self.threads = threads
         self.name = f"onnxruntime-{threads}t"
         self.model_hash = file_hash(self.path)
@@ -172,6 +207,10 @@ class OnnxPredictor(Predictor):
     @property
     def has_presence(self) -> bool:
         return self._presence
+
+    @property
+    def frames(self) -> int:
+        return self._frames
 
     def _run(self, batch: np.ndarray) -> np.ndarray:
         outs = self._session.run(None, {self._input: batch})
@@ -205,6 +244,10 @@ class TorchPredictor(Predictor):
     @property
     def has_presence(self) -> bool:
         return self.config.presence
+
+    @property
+    def frames(self) -> int:
+        return self.config.frames
 
     def _run(self, batch: np.ndarray) -> np.ndarray:
         with self._torch.inference_mode():

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import pickle
 
+import cv2
 import numpy as np
 import pytest
 
@@ -95,3 +96,16 @@ def test_evaluate_scores_an_aerial_world():
     assert res.n > 10 and res.empty_n > 0
     assert 0.0 < res.mean_x < 0.6 and 0.0 < res.mean_y < 0.6  # the shipped model steers towards the people
     assert res.direction_accuracy > 0.6
+
+
+def test_the_previous_aerial_frame_is_seen_before_the_camera_moved():
+    src = AerialSource("aerial-hover:3:20:40")
+    rng = np.random.default_rng(4)
+    img, _truth, _cat = src.window("empty", rng, 0.35)
+    still = src.previous(None)
+    assert np.array_equal(still, img)
+    before = src.previous((14.0, -9.0))  # the view's centre moved 14 px right, 9 px up since the frame before
+    grey = [cv2.cvtColor(x, cv2.COLOR_BGR2GRAY).astype(np.float32) for x in (img, before)]
+    (dx, dy), response = cv2.phaseCorrelate(*grey)  # the ground, a point at u now, was at u + move before
+    assert response > 0.1
+    assert (dx, dy) == pytest.approx((14.0, -9.0), abs=2.5)
