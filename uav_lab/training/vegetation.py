@@ -101,6 +101,8 @@ def _composite(out: np.ndarray, colour: np.ndarray, alpha: np.ndarray, shadow: n
     h, w = out.shape[:2]
     ph, pw = alpha.shape
     wx0, wy0, wx1, wy1 = max(left, 0), max(top, 0), min(left + pw, w), min(top + ph, h)
+    if wx1 <= wx0 or wy1 <= wy0:  # wholly outside (a patch moved out of the view with the camera)
+        return
     sl = (slice(wy0 - top, wy1 - top), slice(wx0 - left, wx1 - left))
     region = out[wy0:wy1, wx0:wx1].astype(np.float32)
     dark = 1.0 - 0.45 * shadow[sl][..., None]

@@ -8,7 +8,7 @@ import pytest
 from sitl.scene import Box, Target
 from uav_lab.training.augment import PhotometricConfig
 from uav_lab.training.data import SamplerConfig, SceneFrames, WindowSampler
-from uav_lab.training.vegetation import KINDS, paste_vegetation
+from uav_lab.training.vegetation import KINDS, paste_vegetation, paste_vegetation_pair
 from uav_tracker.errors import ConfigError
 
 NO_PHOTO = PhotometricConfig(blur_p=0, sharpen_p=0, colour_p=0, illumination_p=0, noise_p=0, jpeg_p=0)
@@ -79,3 +79,15 @@ def test_the_sampler_adds_vegetation_only_when_asked_and_keeps_labels_exact():
 def test_vegetation_fraction_is_checked():
     with pytest.raises(ConfigError, match="vegetation_fraction"):
         SamplerConfig(vegetation_fraction=1.5)
+
+
+def test_a_pair_keeps_plants_that_the_camera_move_takes_out_of_the_previous_view():
+    ground = np.full((240, 320, 3), 128, np.uint8)
+    for seed in range(30):
+        for motion in ((400.0, 0.0), (0.0, -300.0), (-350.0, 260.0), None):
+            now, before = paste_vegetation_pair(ground, ground, motion, np.zeros((0, 4)), np.random.default_rng(seed))
+            assert now.shape == before.shape == ground.shape
+            if motion is None:
+                assert np.array_equal(now, before)
+            else:  # every plant is more than a view away in the previous frame: the previous frame is bare ground
+                assert np.array_equal(before, ground) and not np.array_equal(now, ground)
