@@ -236,10 +236,7 @@ class WindowSampler:
             plate, busy = self.plates[int(rng.integers(len(self.plates)))]
             got = self._plate_window(plate, busy, rng)
             if got is not None:
-                pair = None
-                if cfg.pairs:
-                    motion = cfg.motion.draw(rng)
-                    pair = (shifted(got, motion), motion)
+                pair = self._still_scene_pair(got, rng)
                 return self._finish(got, np.zeros(2, np.float32), "empty", "plate", rng, NO_BOXES, pair)
             i = int(rng.integers(len(scene.images)))
             image, targets, src = scene.images[i], scene.targets[i], scene.name
@@ -356,11 +353,16 @@ class WindowSampler:
         i = int(rng.integers(len(fw.images)))
         label = fw.labels[i].copy()
         cat = category_of(int(fw.visible[i]), float(label[0]), float(label[1]), self.config.small_max)
-        pair = None
-        if self.config.pairs:
-            motion = self.config.motion.draw(rng)
-            pair = (shifted(fw.images[i], motion), motion)
-        return self._finish(fw.images[i], label, cat, fw.name, rng, pair=pair)
+        return self._finish(fw.images[i], label, cat, fw.name, rng, pair=self._still_scene_pair(fw.images[i], rng))
+
+    def _still_scene_pair(
+        self, img: np.ndarray, rng: np.random.Generator
+    ) -> tuple[np.ndarray, tuple[float, float] | None] | None:
+        """With pairs: ``img``'s previous frame where nothing but the camera moved (a plate, a fixed window)."""
+        if not self.config.pairs:
+            return None
+        motion = self.config.motion.draw(rng)
+        return shifted(img, motion), motion
 
     def _finish(self, img: np.ndarray, label: np.ndarray, cat: str, src: str, rng: np.random.Generator,
                 boxes: np.ndarray = NO_BOXES,
