@@ -156,10 +156,9 @@ def _network_ms(steering: SteeringMethod, frame: np.ndarray, iters: int) -> dict
     forward = getattr(predictor, "forward", None)
     if forward is None:
         return None
-    from uav_tracker.model.preprocess import preprocess
+    from uav_tracker.model.preprocess import as_stills, preprocess
 
-    x = preprocess(frame, size=predictor.input_size)
-    x = np.concatenate([x] * getattr(predictor, "frames", 1), axis=1)  # a two-frame network: 6 channels
+    x = as_stills(preprocess(frame, size=predictor.input_size), getattr(predictor, "frames", 1))
     for _ in range(20):
         forward(x)
     ts = []

@@ -48,7 +48,7 @@ def _time(fn, x: np.ndarray, iters: int, warmup: int) -> dict[str, float]:
 def run_bench(args: argparse.Namespace) -> dict[str, Any]:
     """Measure and return the report."""
     from uav_tracker.model.predictor import DEFAULT_MODEL_PATH, DEFAULT_TORCH_MODEL_PATH, OnnxPredictor
-    from uav_tracker.model.preprocess import Preprocessor, preprocess
+    from uav_tracker.model.preprocess import Preprocessor, as_stills, preprocess
 
     onnx_path = args.model or DEFAULT_MODEL_PATH
     ck_path = args.checkpoint or DEFAULT_TORCH_MODEL_PATH
@@ -65,8 +65,7 @@ def run_bench(args: argparse.Namespace) -> dict[str, Any]:
     report["preprocess_1280x720_buffered"] = _time(Preprocessor(), full, args.iters, args.warmup)
     for th in args.threads:
         p = OnnxPredictor(onnx_path, threads=th)
-        xp = np.concatenate([x] * p.frames, axis=1)  # a two-frame network takes 6 channels
-        report["latency"][f"onnxruntime_{th}t"] = _time(p.forward, xp, args.iters, args.warmup)
+        report["latency"][f"onnxruntime_{th}t"] = _time(p.forward, as_stills(x, p.frames), args.iters, args.warmup)
     if not args.no_torch:
         import torch
 
@@ -79,7 +78,7 @@ def run_bench(args: argparse.Namespace) -> dict[str, Any]:
         report["checkpoint_bytes"] = Path(ck_path).stat().st_size
         report["parameters"] = parameter_count(model)
         report["macs_per_frame"] = count_macs(model, ck.config.input_size)
-        xt = torch.from_numpy(np.concatenate([x] * ck.config.frames, axis=1))
+        xt = torch.from_numpy(as_stills(x, ck.config.frames))
         before = torch.get_num_threads()
         try:
             for th in args.threads:

@@ -17,7 +17,7 @@ import torch.nn.functional as F
 
 from uav_tracker.errors import ConfigError
 from uav_tracker.model.network import C3Net
-from uav_tracker.model.preprocess import preprocess
+from uav_tracker.model.preprocess import as_stills, preprocess
 
 
 @dataclass(frozen=True)
@@ -42,8 +42,7 @@ def explain(model: C3Net, image_bgr: np.ndarray, *, block: int | None = None,
         raise ConfigError(f"block must be in 1..{n}, got {block}")
     model = model.eval()
     w, h = model.config.input_size
-    x = preprocess(image_bgr, size=(w, h))
-    x = torch.from_numpy(np.concatenate([x] * model.config.frames, axis=1))  # a still: its own previous frame
+    x = torch.from_numpy(as_stills(preprocess(image_bgr, size=(w, h)), model.config.frames))
     model.keep_maps = True
     try:
         out = model(x)

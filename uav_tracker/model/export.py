@@ -15,7 +15,7 @@ import torch
 from uav_tracker.errors import ModelError
 from uav_tracker.model.checkpoint import load_checkpoint
 from uav_tracker.model.network import C3Net
-from uav_tracker.model.preprocess import preprocess
+from uav_tracker.model.preprocess import as_stills, preprocess
 
 log = logging.getLogger(__name__)
 
@@ -126,8 +126,7 @@ def parity_check(
     rnd = float(np.abs(t - o).max())
     real = None
     if len(real_frames):
-        xr = np.concatenate([preprocess(f, size=(w, h)) for f in real_frames])
-        xr = np.concatenate([xr] * model.config.frames, axis=1)  # a still frame is its own previous one
+        xr = as_stills(np.concatenate([preprocess(f, size=(w, h)) for f in real_frames]), model.config.frames)
         with torch.no_grad():
             tr = model(torch.from_numpy(xr)).numpy()
         real = float(np.abs(tr - pred.forward(xr)).max())

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from uav_tracker.errors import ConfigError, FrameError, ModelError
-from uav_tracker.model.preprocess import INPUT_SIZE, Preprocessor, preprocess
+from uav_tracker.model.preprocess import INPUT_SIZE, Preprocessor, as_stills, preprocess
 from uav_tracker.resources import models_dir, packaged_models_dir
 from uav_tracker.types import Displacement
 
@@ -50,8 +50,8 @@ class Predictor(ABC):
     path: Path | None = None
     _preprocessor: Preprocessor | None = None
     _pair: np.ndarray | None = None
-    """Two-frame models: the ``1x6xHxW`` input, the previous frame's channels kept from the last call."""
-    _has_previous: bool = False
+    """Two-frame models: the ``1x6xHxW`` input, the previous frame's channels kept from the last call
+    (None: no previous frame yet)."""
 
     def _prepared(self, image_bgr: np.ndarray) -> np.ndarray:
         """The network input for one frame, in this predictor's reused buffers (the same tensor as ``preprocess``).
@@ -62,24 +62,22 @@ class Predictor(ABC):
         pre = self._preprocessor
         if pre is None or pre.size != self.input_size:
             pre = self._preprocessor = Preprocessor(self.input_size)
-            self._pair, self._has_previous = None, False
+            self._pair = None
         x = pre(image_bgr)
         if self.frames == 1:
             return x
-        if self._pair is None:
-            self._pair = np.empty((1, 6, *x.shape[2:]), np.float32)
         pair = self._pair
-        if self._has_previous:
-            pair[:, 3:] = pair[:, :3]
-        else:
+        if pair is None:
+            pair = self._pair = np.empty((1, 6, *x.shape[2:]), np.float32)
             pair[:, 3:] = x
+        else:
+            pair[:, 3:] = pair[:, :3]
         pair[:, :3] = x
-        self._has_previous = True
         return pair
 
     def reset(self) -> None:
         """Forget the previous frame (a two-frame model's next frame is its own previous one)."""
-        self._has_previous = False
+        self._pair = None
 
     @property
     def frames(self) -> int:
@@ -115,9 +113,7 @@ class Predictor(ABC):
         if len(images) == 0:
             raise FrameError("predict_batch needs at least one image")
         batch = np.concatenate([preprocess(im, size=self.input_size) for im in images])
-        if self.frames == 2:  # unrelated stills: each is its own previous frame
-            batch = np.concatenate([batch, batch], axis=1)
-        return self._checked(self._run(batch))
+        return self._checked(self._run(as_stills(batch, self.frames)))  # unrelated stills: each its own previous
 
     def forward(self, batch: np.ndarray) -> np.ndarray:
         """Network output ``Nx2`` (float32, checked) for a preprocessed ``Nx3xHxW`` (``Nx6xHxW``) float32 batch."""

@@ -62,6 +62,15 @@ def preprocess(image: np.ndarray, *, color: str = "bgr", size: tuple[int, int] =
     return x[None]
 
 
+def as_stills(batch: np.ndarray, frames: int) -> np.ndarray:
+    """A preprocessed ``Nx3xHxW`` batch as the input of a ``frames``-frame network, each frame a still.
+
+    A two-frame network takes ``Nx6xHxW`` (the current frame, then the previous one); a still is its
+    own previous frame. ``frames == 1``: ``batch`` itself.
+    """
+    return batch if frames == 1 else np.concatenate([batch] * frames, axis=1)
+
+
 class Preprocessor:
     """:func:`preprocess` into buffers allocated once per input frame size (BGR frames in).
 
