@@ -22,8 +22,9 @@ import numpy as np
 KINDS = ("shrub", "flowering", "hedge", "bed")
 KIND_P = (0.3, 0.35, 0.15, 0.2)
 
-_FLOWERS_BGR = ((245, 245, 245), (235, 240, 250), (200, 170, 250), (180, 120, 235), (60, 210, 245), (90, 60, 200),
-                (230, 200, 240))
+_FLOWERS_BGR: tuple[tuple[float, float, float], ...] = (
+    (245.0, 245.0, 245.0), (235.0, 240.0, 250.0), (200.0, 170.0, 250.0), (180.0, 120.0, 235.0), (60.0, 210.0, 245.0),
+    (90.0, 60.0, 200.0), (230.0, 200.0, 240.0))
 """White, cream, pink, magenta, yellow, red, lilac (BGR)."""
 
 
@@ -33,9 +34,9 @@ class Patch:
 
     kind: str
     box: tuple[int, int, int, int]
-    origin: tuple[int, int] = (0, 0)
+    origin: tuple[int, int]
     """Where the patch's ``layers`` (colour, alpha, shadow) were placed: their top-left pixel, maybe outside."""
-    layers: tuple[np.ndarray, np.ndarray, np.ndarray] | None = field(default=None, repr=False, compare=False)
+    layers: tuple[np.ndarray, np.ndarray, np.ndarray] = field(repr=False, compare=False)
 
 
 def paste_vegetation_pair(img: np.ndarray, previous: np.ndarray, motion_px: tuple[float, float] | None,
@@ -49,7 +50,6 @@ def paste_vegetation_pair(img: np.ndarray, previous: np.ndarray, motion_px: tupl
     before = previous.copy()
     dx, dy = (0, 0) if motion_px is None else (round(motion_px[0]), round(motion_px[1]))
     for p in patches:
-        assert p.layers is not None
         _composite(before, *p.layers, p.origin[0] + dx, p.origin[1] + dy)
     return out, before
 
@@ -79,36 +79,50 @@ def paste_vegetation(img: np.ndarray, boxes: np.ndarray, rng: np.random.Generato
             continue
         colour, alpha, shadow = patch
         ph, pw = alpha.shape
+        cover = np.maximum(alpha, shadow) > 0.0
         for _try in range(10):
             left = int(rng.integers(-pw // 3, w - 2 * pw // 3 + 1))
             top = int(rng.integers(-ph // 3, h - 2 * ph // 3 + 1))
-            cover = np.maximum(alpha, shadow) > 0.0
-            wx0, wy0, wx1, wy1 = max(left, 0), max(top, 0), min(left + pw, w), min(top + ph, h)
-            if wx1 <= wx0 or wy1 <= wy0:
+            clip = _clip(left, top, alpha.shape, out.shape)
+            if clip is None:
                 continue
-            c = cover[wy0 - top : wy1 - top, wx0 - left : wx1 - left]
-            if (busy[wy0:wy1, wx0:wx1] & c).any():
+            win, own = clip
+            c = cover[own]
+            if (busy[win] & c).any():
                 continue
             _composite(out, colour, alpha, shadow, left, top)
-            busy[wy0:wy1, wx0:wx1] |= c
-            drawn.append(Patch(kind, (wx0, wy0, wx1 - wx0, wy1 - wy0), (left, top), patch))
+            busy[win] |= c
+            drawn.append(Patch(kind, (win[1].start, win[0].start, c.shape[1], c.shape[0]), (left, top), patch))
             break
     return out, drawn
 
 
+def _clip(left: int, top: int, patch_shape: tuple[int, ...], window_shape: tuple[int, ...]
+          ) -> tuple[tuple[slice, slice], tuple[slice, slice]] | None:
+    """Where a patch placed at ``(left, top)`` overlaps the window.
+
+    The window's slices and the patch's own; None when the patch lies wholly outside.
+    """
+    ph, pw = patch_shape[:2]
+    h, w = window_shape[:2]
+    wx0, wy0, wx1, wy1 = max(left, 0), max(top, 0), min(left + pw, w), min(top + ph, h)
+    if wx1 <= wx0 or wy1 <= wy0:
+        return None
+    return ((slice(wy0, wy1), slice(wx0, wx1)),
+            (slice(wy0 - top, wy1 - top), slice(wx0 - left, wx1 - left)))
+
+
 def _composite(out: np.ndarray, colour: np.ndarray, alpha: np.ndarray, shadow: np.ndarray, left: int, top: int) -> None:
     """Darken the ground under ``shadow``, then blend ``colour`` by ``alpha``, at ``(left, top)``, clipped."""
-    h, w = out.shape[:2]
-    ph, pw = alpha.shape
-    wx0, wy0, wx1, wy1 = max(left, 0), max(top, 0), min(left + pw, w), min(top + ph, h)
-    if wx1 <= wx0 or wy1 <= wy0:  # wholly outside (a patch moved out of the view with the camera)
+    clip = _clip(left, top, alpha.shape, out.shape)
+    if clip is None:  # wholly outside (a patch moved out of the view with the camera)
         return
-    sl = (slice(wy0 - top, wy1 - top), slice(wx0 - left, wx1 - left))
-    region = out[wy0:wy1, wx0:wx1].astype(np.float32)
-    dark = 1.0 - 0.45 * shadow[sl][..., None]
-    a = alpha[sl][..., None]
-    region = region * dark * (1.0 - a) + colour[sl] * a
-    out[wy0:wy1, wx0:wx1] = np.clip(region + 0.5, 0, 255).astype(np.uint8)
+    win, own = clip
+    region = out[win].astype(np.float32)
+    dark = 1.0 - 0.45 * shadow[own][..., None]
+    a = alpha[own][..., None]
+    region = region * dark * (1.0 - a) + colour[own] * a
+    out[win] = np.clip(region + 0.5, 0, 255).astype(np.uint8)
 
 
 def _draw(kind: str, window_w: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
@@ -224,7 +238,7 @@ def _flowers(colour: np.ndarray, mask: np.ndarray, rng: np.random.Generator, den
     k = int(rng.integers(len(_FLOWERS_BGR)))
     palette = [_FLOWERS_BGR[k], _FLOWERS_BGR[(k + int(rng.integers(0, 2))) % len(_FLOWERS_BGR)]]
     n = int(density * float(mask.sum()))
-    _dots(colour, mask, rng, n, [tuple(float(v) for v in c) for c in palette], (0.7, 2.6))
+    _dots(colour, mask, rng, n, palette, (0.7, 2.6))
 
 
 def _plants(colour: np.ndarray, mask: np.ndarray, rng: np.random.Generator, density: float, flowers: bool) -> None:
@@ -233,8 +247,7 @@ def _plants(colour: np.ndarray, mask: np.ndarray, rng: np.random.Generator, dens
     n = int(density * float(mask.sum()))
     _dots(colour, mask, rng, n, greens, (1.5, 4.0))
     if flowers:
-        _dots(colour, mask, rng, n // 2, [tuple(float(v) for v in _FLOWERS_BGR[int(rng.integers(len(_FLOWERS_BGR)))])],
-              (0.7, 2.0))
+        _dots(colour, mask, rng, n // 2, [_FLOWERS_BGR[int(rng.integers(len(_FLOWERS_BGR)))]], (0.7, 2.0))
 
 
 def _shade(colour: np.ndarray, mask: np.ndarray, rng: np.random.Generator) -> None:
